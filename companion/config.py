@@ -1,0 +1,296 @@
+"""The whole mission's configuration: pydantic v2 models, loaded once from TOML.
+
+Every key carries its unit in its name (``_m``, ``_s``, ``_mps``, ``_hz``, ``_deg``).
+Unknown keys are rejected everywhere (``extra="forbid"``), so a typo in a field
+config is an error at start, not a silently ignored setting in the air.
+
+``load_config(path)`` is the only entry point the rest of the code needs; it raises
+``ConfigError`` with one message that names the file, the key and what is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from companion.errors import ConfigError
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class ArenaConfig(_Model):
+    """The rectangular search area (paper's assumption 1) and its place in local NED.
+
+    The arena frame is horizontal: x along the arena's x axis, y along its y axis,
+    metres from the arena's corner (x = paper's X, y = paper's Z).
+    """
+
+    x_min_m: float = 0.0
+    x_max_m: float = 2.0
+    y_min_m: float = 0.0
+    y_max_m: float = 2.0
+    altitude_m: float = Field(0.7, gt=0.0, le=120.0, description="flight height above ground")
+    start_x_m: float = 1.0
+    start_y_m: float = 1.0
+    origin_north_m: float = Field(0.0, description="NED north of the arena's (0, 0)")
+    origin_east_m: float = Field(0.0, description="NED east of the arena's (0, 0)")
+    x_axis_yaw_deg: float = Field(
+        0.0, ge=-360.0, le=360.0, description="heading of the arena's x axis, clockwise from north"
+    )
+    geofence_margin_m: float = Field(
+        0.0, ge=0.0, description="waypoints are kept this far inside the arena edge"
+    )
+
+    @model_validator(mode="after")
+    def _check_extent(self) -> ArenaConfig:
+        if not self.x_max_m > self.x_min_m:
+            raise ValueError("x_max_m must be greater than x_min_m")
+        if not self.y_max_m > self.y_min_m:
+            raise ValueError("y_max_m must be greater than y_min_m")
+        if not (self.x_min_m <= self.start_x_m <= self.x_max_m) or not (
+            self.y_min_m <= self.start_y_m <= self.y_max_m
+        ):
+            raise ValueError("the start (start_x_m, start_y_m) must lie inside the arena")
+        return self
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) in metres."""
+        return (self.x_min_m, self.x_max_m, self.y_min_m, self.y_max_m)
+
+
+class VehicleConfig(_Model):
+    """How to reach the autopilot and what the airframe can do."""
+
+    connection_url: str = "udpin://0.0.0.0:14540"
+    connect_timeout_s: float = Field(30.0, gt=0.0)
+    health_timeout_s: float = Field(30.0, gt=0.0)
+    max_speed_mps: float = Field(0.15, gt=0.0, le=20.0, description="per horizontal axis")
+    max_yaw_rate_degps: float = Field(15.0, gt=0.0, le=360.0)
+    takeoff: Literal["action", "offboard"] = "action"
+    acceptance_radius_m: float = Field(0.05, gt=0.0)
+    waypoint_timeout_s: float = Field(60.0, gt=0.0, description="give up on a waypoint after")
+    setpoint_rate_hz: float = Field(10.0, gt=0.0, le=50.0)
+    command_retries: int = Field(3, ge=0, le=20)
+
+
+class BatteryConfig(_Model):
+    """Eqs. 13–15: b(t) = b(t-1) - (E_m + E_p), state of charge as a fraction of 1."""
+
+    e_motor_per_s: float = Field(
+        0.004, ge=0.0, description="e_m: charge used by the motors per second of flight"
+    )
+    e_platform_per_s: float = Field(
+        0.0004, ge=0.0, description="e_p: charge used by computer and sensors per second"
+    )
+    wind_scaled: bool = Field(
+        True, description="eq. 16: scale the headwind share eta_w by wind speed / UAV speed"
+    )
+    reserve: float = Field(0.15, ge=0.0, lt=1.0, description="finish and land below this charge")
+
+
+class MavlinkSensorConfig(_Model):
+    gas_message: Literal["NAMED_VALUE_FLOAT", "DEBUG_VECT"] = "NAMED_VALUE_FLOAT"
+    gas_name: str = Field("GAS", min_length=1, max_length=10)
+    gas_field: Literal["value", "x", "y", "z"] = "value"
+
+
+class SerialPortConfig(_Model):
+    port: str = "/dev/ttyUSB0"
+    baud: int = Field(9600, gt=0)
+    separator: str = Field(",", description="field separator; empty string = whitespace")
+    fields: tuple[int, ...] = Field((0,), description="0-based field indices: gas, or u and v")
+    scale: float = 1.0
+    offset: float = 0.0
+
+
+class SensorsConfig(_Model):
+    gas: Literal["virtual", "mavlink", "serial"] = "virtual"
+    wind: Literal["virtual", "mavlink", "serial", "constant"] = "virtual"
+    sample_rate_hz: float = Field(2.0, gt=0.0, le=50.0)
+    stale_after_s: float = Field(2.0, gt=0.0, description="older readings never reach the map")
+    constant_wind_u_mps: float = 0.0
+    constant_wind_v_mps: float = 0.0
+    mavlink: MavlinkSensorConfig = MavlinkSensorConfig()
+    serial_gas: SerialPortConfig = SerialPortConfig()
+    serial_wind: SerialPortConfig = SerialPortConfig(port="/dev/ttyUSB1", fields=(0, 1))
+
+
+class EstimatorConfig(_Model):
+    """LMLS, eqs. 21–26 (paper section 5.1, Pang & Farrell 2006)."""
+
+    cell_m: float = Field(0.10, gt=0.0, description="L_x = L_y")
+    sigma2_m2ps: float = Field(1e-3, gt=0.0, description="sigma_x^2 = sigma_y^2")
+    mu: float = Field(0.95, gt=0.0, le=1.0, description="P(detect | detectable pollutant)")
+    threshold: float = Field(0.5, description="reading above which a sample is a detection")
+    history_window_s: float = Field(60.0, gt=0.0, description="release times older than this drop")
+    map_log_interval_s: float = Field(2.0, gt=0.0, description="map snapshot in the log every")
+
+
+class PlannerConfig(_Model):
+    """ISA and the integrated method (eqs. 6–12, 27–28)."""
+
+    name: Literal["gs", "sa", "ts", "isa", "isa-lmls"] = "isa-lmls"
+    waypoint_budget: int = Field(30, ge=1, le=10_000)
+    gamma_m: float = Field(0.30, gt=0.0, description="waypoint resolution (minimum spacing)")
+    step_cap: float = Field(2.0, ge=1.0, le=5.0, description="longest step, in units of gamma")
+    zeta: float = Field(0.8, gt=0.0, le=1.0, description="shorter random moves (eq. 9)")
+    beta_m: float = Field(0.03, ge=0.0, description="std of the random deviation vector beta")
+    epsilon: float = Field(0.05, ge=0.0, description="gradient threshold of eq. 6")
+    t0: float = Field(1.0, gt=0.0, description="initial temperature T0")
+    delta_t: float = Field(0.03, ge=0.0, description="cooling step per waypoint (eq. 8)")
+    t_min: float = Field(1e-3, gt=0.0, description="T never drops below this")
+    isa_pull: float = Field(0.5, ge=0.0, le=1.0, description="ISA's weight towards best reading")
+    tabu_length: int = Field(4, ge=1)
+    stop_reading: float = Field(math.inf, gt=0.0, description="stop on a reading this high")
+    survey: tuple[tuple[float, float], ...] = Field(
+        ((1.0, 0.3), (1.7, 0.3), (1.7, 1.7), (0.3, 1.7), (0.3, 0.3)),
+        description="deterministic survey waypoints P0 -> P1, arena frame (m)",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> PlannerConfig:
+        if self.t_min > self.t0:
+            raise ValueError("t_min must not exceed t0")
+        return self
+
+
+class FailsafeConfig(_Model):
+    geofence_tolerance_m: float = Field(0.3, ge=0.0)
+    outside_fence_hold_s: float = Field(5.0, ge=0.0, description="hold this long, then land")
+    heartbeat_loss_s: float = Field(3.0, gt=0.0)
+    heartbeat_action: Literal["resume", "land"] = "resume"
+    heartbeat_resume_timeout_s: float = Field(15.0, gt=0.0, description="land if not back by")
+    sensor_timeout_s: float = Field(10.0, gt=0.0, description="gas stale this long: finish")
+    resume_after_pilot: bool = False
+    on_signal: Literal["hold", "land"] = "land"
+    finish_action: Literal["land", "hold"] = "land"
+
+
+class PlumeConfig(_Model):
+    """The built-in simulated world: eq. 4 on a grid (see sim/plume.py)."""
+
+    dimensions: Literal[2, 3] = 2
+    cell_m: float = Field(0.05, gt=0.0)
+    margin_m: float = Field(1.0, ge=0.0, description="grid extends this far past the arena")
+    dt_s: float = Field(0.1, gt=0.0)
+    diffusivity_m2ps: float = Field(5e-4, gt=0.0, description="D_x = D_y")
+    diffusivity_z_m2ps: float = Field(5e-4, gt=0.0)
+    release_rate: float = Field(1.0, gt=0.0, description="Q of the source (units/s)")
+    source_height_m: float = Field(0.7, ge=0.0)
+    height_m: float = Field(2.0, gt=0.0, description="3-D grid top")
+    settling_mps: float = Field(0.0, ge=0.0, description="u_set (eq. 5)")
+    deposition_mps: float = Field(0.0, ge=0.0, description="W_dep (eq. 5)")
+    noise_std: float = Field(0.05, ge=0.0, description="Gaussian N(X, t) on readings")
+    noise_relative: float = Field(0.1, ge=0.0, description="extra noise std per unit reading")
+    distractors: int = Field(2, ge=0, le=20, description="puff sources near the arena")
+    distractor_rate_hz: float = Field(0.05, ge=0.0)
+    distractor_mass: float = Field(2.0, ge=0.0)
+    spinup_s: float = Field(60.0, ge=0.0, description="plume runs this long before t = 0")
+
+
+class WindConfig(_Model):
+    kind: Literal["constant", "gusty", "variant"] = "constant"
+    speed_mps: float | None = Field(None, ge=0.0, description="None: the scenario's speed")
+    direction_deg: float | None = Field(
+        None, description="direction the wind blows towards, from +x counter-clockwise"
+    )
+    speed_std_mps: float = Field(0.01, ge=0.0)
+    direction_std_deg: float = Field(10.0, ge=0.0)
+    tau_s: float = Field(10.0, gt=0.0, description="Ornstein-Uhlenbeck correlation time")
+
+
+class WorldConfig(_Model):
+    model: str = Field("builtin", description='"builtin" or "package.module:factory"')
+    params: dict[str, Any] = Field(default_factory=dict)
+    plume: PlumeConfig = PlumeConfig()
+    wind: WindConfig = WindConfig()
+
+
+class ScenarioConfig(_Model):
+    name: Literal["exp1", "exp2", "exp3", "random"] = "exp1"
+    seed: int = Field(1, ge=0)
+
+
+class LoggingConfig(_Model):
+    log_dir: str = "flights"
+    level: Literal["DEBUG", "INFO", "WARNING", "ERROR"] = "INFO"
+    fsync_interval_s: float = Field(1.0, gt=0.0)
+
+
+class Config(_Model):
+    """The resolved mission: everything the app, the simulator and the stand-in read."""
+
+    arena: ArenaConfig = ArenaConfig()
+    vehicle: VehicleConfig = VehicleConfig()
+    battery: BatteryConfig = BatteryConfig()
+    sensors: SensorsConfig = SensorsConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
+    planner: PlannerConfig = PlannerConfig()
+    failsafe: FailsafeConfig = FailsafeConfig()
+    world: WorldConfig = WorldConfig()
+    scenario: ScenarioConfig = ScenarioConfig()
+    logging: LoggingConfig = LoggingConfig()
+
+    def with_overrides(self, **sections: dict[str, Any]) -> Config:
+        """A copy with some keys of some sections replaced, validated again."""
+        data = self.model_dump()
+        for section, values in sections.items():
+            data[section] = {**data[section], **values}
+        return Config.model_validate(data)
+
+
+def _key_path(loc: tuple[int | str, ...]) -> str:
+    return ".".join(str(part) for part in loc) or "(top level)"
+
+
+def parse_config(text: str, source: str = "<string>") -> Config:
+    """Parse TOML text into a validated Config; ConfigError names source, key and problem."""
+    if not text.strip():
+        raise ConfigError(f"{source}: the file is empty")
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: TOML syntax error: {exc}") from exc
+    try:
+        return Config.model_validate(raw)
+    except ValidationError as exc:
+        problems = []
+        for err in exc.errors():
+            key = _key_path(err["loc"])
+            if err["type"] == "extra_forbidden":
+                problems.append(f"{key}: unknown key")
+            elif err["type"] == "missing":
+                problems.append(f"{key}: required key is missing")
+            else:
+                got = err.get("input")
+                shown = "" if isinstance(got, dict) else f" (got {got!r})"
+                problems.append(f"{key}: {err['msg']}{shown}")
+        raise ConfigError(f"{source}: " + "; ".join(problems)) from exc
+
+
+def load_config(path: str | Path) -> Config:
+    """Load and validate a TOML config file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{p}: no such file") from exc
+    except IsADirectoryError as exc:
+        raise ConfigError(f"{p}: is a directory, not a config file") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not UTF-8 text") from exc
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror}") from exc
+    return parse_config(text, str(p))
+
+
+def default_config_path() -> Path:
+    """config/qball.toml beside the package (the paper's mission)."""
+    return Path(__file__).resolve().parent.parent / "config" / "qball.toml"

@@ -99,6 +99,11 @@ class MavlinkSensorConfig(_Model):
     gas_message: Literal["NAMED_VALUE_FLOAT", "DEBUG_VECT"] = "NAMED_VALUE_FLOAT"
     gas_name: str = Field("GAS", min_length=1, max_length=10)
     gas_field: Literal["value", "x", "y", "z"] = "value"
+    time_source: Literal["message", "receipt"] = Field(
+        "message",
+        description='"message": the time_boot_ms/time_usec the message carries (autopilot '
+        'time); "receipt": the mission clock when it arrived (a sensor with its own clock)',
+    )
 
 
 class SerialPortConfig(_Model):
@@ -106,8 +111,12 @@ class SerialPortConfig(_Model):
     baud: int = Field(9600, gt=0)
     separator: str = Field(",", description="field separator; empty string = whitespace")
     fields: tuple[int, ...] = Field((0,), description="0-based field indices: gas, or u and v")
-    scale: float = 1.0
+    scale: float = Field(1.0, description="value = raw * scale + offset")
     offset: float = 0.0
+    frame: Literal["arena", "ned"] = Field(
+        "arena", description="wind only: u, v given in the arena frame or as north, east"
+    )
+    reopen_interval_s: float = Field(1.0, gt=0.0, description="retry a vanished port every")
 
 
 class SensorsConfig(_Model):

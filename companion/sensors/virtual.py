@@ -1,0 +1,158 @@
+"""Virtual sensors: a real (or SITL) vehicle flying through a simulated plume.
+
+The paper's set-up: the Qball flies for real, the pollutant is simulated. Each sensor
+samples a ``SimulatedWorld`` (``sim.world.World`` or any object with the same two
+methods, see DESIGN.md "External plume models") at the vehicle's current arena-frame
+position and the current mission time, ``sample_rate_hz`` times per *mission* second.
+
+The mission clock may run faster than the wall clock (the stand-in at a speed factor),
+so the sampler paces itself on the mission clock: it measures how fast that clock
+advances against ``loop.time()`` and sleeps just long enough to wake at the next
+sample time. One world call is cheap (an interpolation in a grid), so it runs on the
+event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+from collections.abc import Callable
+from typing import Protocol
+
+from companion.sensors.base import GasReading, LatestReading, SensorStats, WindReading
+
+log = logging.getLogger(__name__)
+
+Clock = Callable[[], float]
+Position = Callable[[], tuple[float, float] | None]
+
+
+class SimulatedWorld(Protocol):
+    """The two questions a virtual sensor asks of a simulated world (arena frame, SI)."""
+
+    def concentration(self, x: float, y: float, t: float) -> float:
+        """Gas reading at (x, y) m at mission time t s (noise included if the world adds it)."""
+        ...
+
+    def wind(self, x: float, y: float, t: float) -> tuple[float, float]:
+        """Wind (u, v) m/s, arena frame, at (x, y) m at mission time t s."""
+        ...
+
+
+class _MissionClockPacer:
+    """Sleeps until the mission clock reaches the next sample time.
+
+    Rate of the mission clock against the loop's clock (speed factor) is estimated
+    from the last wake-up: ``k = d(mission) / d(loop)``; the next sleep is
+    ``(t_next - t_now) / k`` loop seconds, clamped to [min_sleep_s, period_s].
+    """
+
+    def __init__(self, clock: Clock, period_s: float, min_sleep_s: float = 0.002) -> None:
+        self._clock = clock
+        self._period_s = period_s
+        self._min_sleep_s = min_sleep_s
+        self._speed = 1.0
+        self._last: tuple[float, float] | None = None  # (loop time, mission time)
+        self._next_s: float | None = None
+
+    async def wait(self) -> float:
+        """Return the mission time once it has reached the next sample time."""
+        loop = asyncio.get_running_loop()
+        while True:
+            now_loop, now_s = loop.time(), self._clock()
+            if self._last is not None:
+                d_loop, d_mission = now_loop - self._last[0], now_s - self._last[1]
+                if d_loop > 1e-4 and d_mission > 0.0:
+                    self._speed = d_mission / d_loop
+            self._last = (now_loop, now_s)
+            if self._next_s is None or now_s - self._next_s > self._period_s:
+                self._next_s = now_s  # first sample, or the clock jumped: restart the grid
+            if now_s >= self._next_s:
+                self._next_s += self._period_s
+                return now_s
+            sleep_s = (self._next_s - now_s) / max(self._speed, 1e-3)
+            await asyncio.sleep(min(max(sleep_s, self._min_sleep_s), self._period_s))
+
+
+class _VirtualSensor:
+    """Shared task handling of the virtual gas and wind sensors."""
+
+    def __init__(self, clock: Clock, position: Position, sample_rate_hz: float) -> None:
+        if not sample_rate_hz > 0.0:
+            raise ValueError("sample_rate_hz must be positive")
+        self.stats = SensorStats()
+        self._clock = clock
+        self._position = position
+        self._period_s = 1.0 / sample_rate_hz
+        self._task: asyncio.Task[None] | None = None
+        self.no_position = 0  # samples skipped because the vehicle's position was unknown
+
+    async def start(self) -> None:
+        if self._task is None:
+            self._task = asyncio.get_running_loop().create_task(
+                self._run(), name=type(self).__name__
+            )
+
+    async def stop(self) -> None:
+        task, self._task = self._task, None
+        if task is not None:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+
+    async def _run(self) -> None:
+        pacer = _MissionClockPacer(self._clock, self._period_s)
+        while True:
+            t_s = await pacer.wait()
+            pos = self._position()
+            if pos is None or not (math.isfinite(pos[0]) and math.isfinite(pos[1])):
+                self.no_position += 1
+                continue
+            try:
+                self._sample(pos[0], pos[1], t_s)
+            except (ArithmeticError, ValueError, IndexError) as exc:
+                # A world model that fails at one point must not end the sampling.
+                self.stats.malformed += 1
+                self.stats.last_error = f"world call failed at ({pos[0]:.2f}, {pos[1]:.2f}): {exc}"
+                log.warning("virtual sensor: %s", self.stats.last_error)
+
+    def _sample(self, x_m: float, y_m: float, t_s: float) -> None:
+        raise NotImplementedError
+
+
+class VirtualGasSensor(_VirtualSensor):
+    """Gas readings of a simulated plume at the vehicle's real position."""
+
+    def __init__(
+        self, world: SimulatedWorld, clock: Clock, position: Position, sample_rate_hz: float
+    ) -> None:
+        super().__init__(clock, position, sample_rate_hz)
+        self._world = world
+        self._held: LatestReading[GasReading] = LatestReading(self.stats)
+
+    def _sample(self, x_m: float, y_m: float, t_s: float) -> None:
+        value = float(self._world.concentration(x_m, y_m, t_s))
+        self._held.offer(GasReading(t_s, value))
+
+    def latest(self, now_s: float, max_age_s: float) -> GasReading | None:
+        return self._held.latest(now_s, max_age_s)
+
+
+class VirtualWindSensor(_VirtualSensor):
+    """Wind of a simulated world at the vehicle's real position (arena frame)."""
+
+    def __init__(
+        self, world: SimulatedWorld, clock: Clock, position: Position, sample_rate_hz: float
+    ) -> None:
+        super().__init__(clock, position, sample_rate_hz)
+        self._world = world
+        self._held: LatestReading[WindReading] = LatestReading(self.stats)
+
+    def _sample(self, x_m: float, y_m: float, t_s: float) -> None:
+        u_mps, v_mps = self._world.wind(x_m, y_m, t_s)
+        self._held.offer(WindReading(t_s, float(u_mps), float(v_mps)))
+
+    def latest(self, now_s: float, max_age_s: float) -> WindReading | None:
+        return self._held.latest(now_s, max_age_s)

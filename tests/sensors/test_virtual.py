@@ -1,0 +1,121 @@
+"""Virtual sensors read a simulated world at the vehicle's position and mission time."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import pytest
+
+from companion.sensors.base import GasReading, WindReading
+from companion.sensors.virtual import VirtualGasSensor, VirtualWindSensor
+
+
+class LinearWorld:
+    """concentration = x + 10 y + 100 t; wind = (x, -y); NaN at x < 0."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[float, float, float]] = []
+
+    def concentration(self, x: float, y: float, t: float) -> float:
+        self.calls.append((x, y, t))
+        return math.nan if x < 0 else x + 10.0 * y + 100.0 * t
+
+    def wind(self, x: float, y: float, t: float) -> tuple[float, float]:
+        return (x, -y)
+
+
+class MissionClock:
+    """Mission time running ``speed`` times faster than the event loop's clock."""
+
+    def __init__(self, speed: float) -> None:
+        self.speed = speed
+        self._t0 = asyncio.get_running_loop().time()
+
+    def __call__(self) -> float:
+        return (asyncio.get_running_loop().time() - self._t0) * self.speed
+
+
+def test_gas_reading_is_the_world_at_the_vehicle_position_and_mission_time() -> None:
+    async def main() -> tuple[GasReading | None, float]:
+        world = LinearWorld()
+        clock = MissionClock(speed=1.0)
+        sensor = VirtualGasSensor(world, clock, lambda: (0.5, 1.5), sample_rate_hz=20.0)
+        await sensor.start()
+        await asyncio.sleep(0.15)
+        now = clock()
+        reading = sensor.latest(now, max_age_s=0.2)
+        await sensor.stop()
+        return reading, now
+
+    reading, now = asyncio.run(main())
+    assert reading is not None
+    assert reading.t_s <= now
+    assert reading.value == pytest.approx(0.5 + 15.0 + 100.0 * reading.t_s)
+
+
+def test_sample_rate_is_kept_on_the_mission_clock_at_a_speed_factor() -> None:
+    rate_hz, speed, wall_s = 10.0, 5.0, 0.4
+
+    async def main() -> tuple[int, float]:
+        clock = MissionClock(speed=speed)
+        sensor = VirtualGasSensor(LinearWorld(), clock, lambda: (1.0, 1.0), rate_hz)
+        await sensor.start()
+        await asyncio.sleep(wall_s)
+        mission_s = clock()
+        await sensor.stop()
+        return sensor.stats.accepted, mission_s
+
+    accepted, mission_s = asyncio.run(main())
+    expected = mission_s * rate_hz
+    assert abs(accepted - expected) <= 0.25 * expected
+
+
+def test_nan_from_the_world_never_reaches_latest_and_is_counted() -> None:
+    async def main() -> tuple[GasReading | None, int]:
+        clock = MissionClock(speed=1.0)
+        sensor = VirtualGasSensor(LinearWorld(), clock, lambda: (-1.0, 0.0), 50.0)
+        await sensor.start()
+        await asyncio.sleep(0.1)
+        reading = sensor.latest(clock(), max_age_s=10.0)
+        await sensor.stop()
+        return reading, sensor.stats.rejected_nan
+
+    reading, rejected = asyncio.run(main())
+    assert reading is None
+    assert rejected >= 1
+
+
+def test_unknown_position_produces_no_reading() -> None:
+    async def main() -> tuple[WindReading | None, int]:
+        clock = MissionClock(speed=1.0)
+        sensor = VirtualWindSensor(LinearWorld(), clock, lambda: None, 50.0)
+        await sensor.start()
+        await asyncio.sleep(0.1)
+        reading = sensor.latest(clock(), max_age_s=10.0)
+        await sensor.stop()
+        return reading, sensor.no_position
+
+    reading, skipped = asyncio.run(main())
+    assert reading is None
+    assert skipped >= 1
+
+
+def test_wind_follows_the_moving_vehicle_and_goes_stale_after_stop() -> None:
+    async def main() -> tuple[WindReading | None, WindReading | None]:
+        clock = MissionClock(speed=1.0)
+        where = [(0.2, 0.4)]
+        sensor = VirtualWindSensor(LinearWorld(), clock, lambda: where[0], 50.0)
+        await sensor.start()
+        await asyncio.sleep(0.06)
+        where[0] = (1.2, 0.7)
+        await asyncio.sleep(0.1)
+        fresh = sensor.latest(clock(), max_age_s=0.1)
+        await sensor.stop()
+        await asyncio.sleep(0.15)
+        return fresh, sensor.latest(clock(), max_age_s=0.1)
+
+    fresh, after_stop = asyncio.run(main())
+    assert fresh is not None
+    assert (fresh.u_mps, fresh.v_mps) == (1.2, -0.7)
+    assert after_stop is None

@@ -1,0 +1,359 @@
+"""The flight's picture (one PNG), after the paper's Figures 9–11.
+
+Top left, the mission: the flown path coloured by phase, the waypoints numbered, the
+start, the final estimate, the 50% and 90% credible regions of the last LMLS snapshot
+and, when the scenario knew it, the true source. Top right, the LMLS at six moments
+spread evenly over SURVEY and SEEK, each with the path flown up to that moment.
+Bottom, the readings over time with the detections, the threshold, the phases and
+the six moments marked; beside them, a short text block of the summary.
+
+matplotlib's object API on a bare ``Figure`` (Agg canvas): no pyplot, no display, no
+global state. Colour-blind-safe choices throughout: viridis for the maps, the
+Okabe–Ito palette for phases and markers, and shapes that differ as well as colours.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib import patheffects
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Rectangle
+
+from companion.report.credible import credible_mask, mask_outline
+from companion.report.log_data import FlightData, MapSnapshot
+
+# Okabe & Ito (2008), "Color universal design".
+OKABE_ITO = {
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky_blue": "#56B4E9",
+    "bluish_green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "reddish_purple": "#CC79A7",
+    "grey": "#999999",
+}
+PHASE_COLOURS = {
+    "CONNECT": OKABE_ITO["grey"],
+    "PREFLIGHT": OKABE_ITO["grey"],
+    "TAKEOFF": OKABE_ITO["sky_blue"],
+    "SURVEY": OKABE_ITO["orange"],
+    "SEEK": OKABE_ITO["bluish_green"],
+    "FINISH": OKABE_ITO["reddish_purple"],
+    "LAND": OKABE_ITO["blue"],
+    "HOLD": OKABE_ITO["blue"],
+}
+OTHER_PHASE_COLOUR = OKABE_ITO["black"]
+MAP_CMAP = "viridis"
+N_SNAPSHOTS = 6
+CUT_SHORT_NOTE = "log ends without a summary (cut short?)"
+_WHITE_EDGE = [patheffects.withStroke(linewidth=2.0, foreground="white")]
+_DARK_EDGE = [patheffects.Stroke(linewidth=2.6, foreground="black"), patheffects.Normal()]
+
+
+def phase_colour(phase: str) -> str:
+    return PHASE_COLOURS.get(phase.upper(), OTHER_PHASE_COLOUR)
+
+
+def snapshot_indices(flight: FlightData, n: int = N_SNAPSHOTS) -> list[int]:
+    """Indices into ``flight.maps`` of up to ``n`` snapshots spread evenly in time.
+
+    The targets are ``t0 + (t1 - t0) · i / n`` for i = 1..n over the SURVEY–SEEK window
+    (so the last is the end of the search and the first is not the uniform prior);
+    each takes the nearest snapshot in the window not already taken.
+    """
+    if not flight.maps:
+        return []
+    t0, t1 = flight.search_window_s()
+    times = np.array([m.t_s for m in flight.maps])
+    inside = np.nonzero((times >= t0 - 1e-9) & (times <= t1 + 1e-9))[0]
+    if inside.size == 0:
+        inside = np.arange(times.size)
+    if inside.size <= n:
+        return [int(i) for i in inside]
+    targets = t0 + (t1 - t0) * np.arange(1, n + 1) / n
+    chosen: list[int] = []
+    free = list(inside)
+    for target in targets:
+        best = min(free, key=lambda i: (abs(times[i] - target), -i))
+        chosen.append(int(best))
+        free.remove(best)
+    return sorted(chosen)
+
+
+def _fmt(value: Any, spec: str, unit: str = "") -> str:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        return "—"
+    return f"{value:{spec}}{unit}"
+
+
+def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
+    """(label, value) pairs of the text block; the same rows as the HTML table."""
+    rows: list[tuple[str, str]] = []
+    s = flight.summary
+    if s is None:
+        rows.append(("status", "unknown"))
+        rows.append(("last record", _fmt(flight.last_t_s, ".1f", " s")))
+        rows.append(("waypoints", str(int(flight.waypoint_k.size))))
+    else:
+        rows.append(("status", str(s.get("status", "—"))))
+        rows.append(("error", _fmt(s.get("error_m"), ".3f", " m")))
+        rows.append(("mission time", _fmt(s.get("time_s"), ".1f", " s")))
+        rows.append(("waypoints", _fmt(s.get("waypoints"), "d")))
+        rows.append(("path", _fmt(s.get("path_m"), ".2f", " m")))
+        battery = s.get("battery_left")
+        percent = 100.0 * float(battery) if _is_num(battery) else None
+        rows.append(("battery left", _fmt(percent, ".0f", " %")))
+        rows.append(("utility", _fmt(s.get("utility"), ".3f")))
+        rows.append(("localized at", _fmt(s.get("time_to_localize_s"), ".1f", " s")))
+        if "loop_lag_p99_ms" in s:
+            rows.append(("loop lag p99", _fmt(s.get("loop_lag_p99_ms"), ".1f", " ms")))
+    est = flight.final_estimate_m
+    if est is not None:
+        rows.append(("estimate", f"({est[0]:.3f}, {est[1]:.3f}) m"))
+    src = flight.source_m
+    if src is not None:
+        rows.append(("true source", f"({src[0]:.3f}, {src[1]:.3f}) m"))
+    if flight.maps:
+        last = flight.maps[-1]
+        cell_area = last.cell_x_m * last.cell_y_m
+        for q in (0.5, 0.9):
+            cells = int(credible_mask(last.p, q).sum())
+            rows.append((f"{q:.0%} region", f"{cells} cells, {cells * cell_area:.2f} m²"))
+    if flight.wind_u_mps.size and np.any(np.isfinite(flight.wind_u_mps)):
+        u = float(np.nanmean(flight.wind_u_mps))
+        v = float(np.nanmean(flight.wind_v_mps))
+        towards_deg = math.degrees(math.atan2(v, u)) % 360.0
+        rows.append(("mean wind", f"{math.hypot(u, v):.3f} m/s to {towards_deg:.0f}°"))
+    if flight.failsafes:
+        kinds = sorted({str(f.get("kind", f.get("reason", "?"))) for f in flight.failsafes})
+        rows.append(("failsafes", f"{len(flight.failsafes)} ({', '.join(kinds)})"))
+    return rows
+
+
+def _is_num(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _path_xy(flight: FlightData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, x, y) of the flown path: the samples, else the waypoints."""
+    if flight.sample_t_s.size:
+        return flight.sample_t_s, flight.sample_x_m, flight.sample_y_m
+    return flight.waypoint_t_s, flight.waypoint_x_m, flight.waypoint_y_m
+
+
+def _set_arena(ax: Axes, flight: FlightData) -> None:
+    x_min, x_max, y_min, y_max = flight.bounds_m
+    pad = 0.03 * max(x_max - x_min, y_max - y_min)
+    ax.set_xlim(x_min - pad, x_max + pad)
+    ax.set_ylim(y_min - pad, y_max + pad)
+    ax.set_aspect("equal", adjustable="box")
+    ax.add_patch(
+        Rectangle(
+            (x_min, y_min), x_max - x_min, y_max - y_min, fill=False, lw=1.0, ec="0.3", zorder=1
+        )
+    )
+
+
+def _draw_markers(ax: Axes, flight: FlightData, estimate: tuple[float, float] | None) -> None:
+    src = flight.source_m
+    if src is not None:
+        ax.plot(*src, marker="*", ms=17, mfc=OKABE_ITO["yellow"], mec="black", mew=1.0,
+                ls="none", zorder=6)
+    if estimate is not None:
+        ax.plot(*estimate, marker="X", ms=11, mfc=OKABE_ITO["vermillion"], mec="white",
+                mew=1.2, ls="none", zorder=7)
+
+
+def _draw_overview(ax: Axes, flight: FlightData) -> None:
+    _set_arena(ax, flight)
+    handles: list[Any] = []
+    if flight.maps:
+        last = flight.maps[-1]
+        for q, alpha, ls in ((0.9, 0.16, "--"), (0.5, 0.38, "-")):
+            mask = credible_mask(last.p, q)
+            fill = np.where(mask, 1.0, np.nan)
+            ax.imshow(fill, origin="lower", extent=last.extent, cmap="Blues", vmin=0, vmax=1,
+                      alpha=alpha, interpolation="nearest", zorder=2)
+            segs = mask_outline(mask, last.origin_x_m, last.origin_y_m, last.cell_x_m,
+                                last.cell_y_m)
+            ax.add_collection(LineCollection(list(segs), colors=OKABE_ITO["blue"], lw=1.2,
+                                             linestyles=ls, zorder=3))
+            handles.append(Patch(fc=(0.0, 0.45, 0.7, alpha), ec=OKABE_ITO["blue"], ls=ls,
+                                 label=f"{q:.0%} credible region (t = {last.t_s:.0f} s)"))
+        ax.set_ylim(ax.get_ylim())  # imshow must not widen the arena view
+    t, x, y = _path_xy(flight)
+    if t.size >= 2:
+        phases = flight.phase_at(t[:-1])
+        points = np.stack([x, y], axis=-1)
+        segs = np.stack([points[:-1], points[1:]], axis=1)
+        ax.add_collection(LineCollection(list(segs), colors=[phase_colour(p) for p in phases],
+                                         lw=2.2, zorder=4, capstyle="round"))
+        for name in dict.fromkeys(phases):
+            handles.append(Line2D([], [], color=phase_colour(str(name)), lw=2.2,
+                                  label=f"path, {str(name).lower() or 'before first phase'}"))
+    if t.size:
+        ax.plot(x[0], y[0], marker="s", ms=8, mfc="white", mec="black", ls="none", zorder=6)
+        handles.append(Line2D([], [], marker="s", ms=8, mfc="white", mec="black", ls="none",
+                              label="start"))
+    if flight.waypoint_k.size:
+        ax.plot(flight.waypoint_x_m, flight.waypoint_y_m, marker="o", ms=4.5, mfc="white",
+                mec="black", mew=0.8, ls="none", zorder=5)
+        for k, wx, wy in zip(flight.waypoint_k, flight.waypoint_x_m, flight.waypoint_y_m,
+                             strict=True):
+            ax.annotate(str(int(k)), (wx, wy), xytext=(4, 3), textcoords="offset points",
+                        fontsize=7, color="0.15", zorder=8, path_effects=_WHITE_EDGE[:1])
+        handles.append(Line2D([], [], marker="o", ms=4.5, mfc="white", mec="black", ls="none",
+                              label="waypoint k"))
+    estimate = flight.final_estimate_m
+    _draw_markers(ax, flight, estimate)
+    if estimate is not None:
+        handles.append(Line2D([], [], marker="X", ms=10, mfc=OKABE_ITO["vermillion"],
+                              mec="white", ls="none", label="final estimate"))
+    if flight.source_m is not None:
+        handles.append(Line2D([], [], marker="*", ms=14, mfc=OKABE_ITO["yellow"], mec="black",
+                              ls="none", label="true source"))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("mission: path, waypoints, estimate", fontsize=11)
+    if handles:
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
+                  fontsize=8, frameon=False)
+
+
+def _draw_snapshot(ax: Axes, flight: FlightData, snap: MapSnapshot, number: int) -> Any:
+    peak = float(snap.p.max())
+    rel = snap.p / peak if peak > 0 else snap.p
+    image = ax.imshow(rel, origin="lower", extent=snap.extent, cmap=MAP_CMAP, vmin=0.0, vmax=1.0,
+                      interpolation="nearest", zorder=1)
+    _set_arena(ax, flight)
+    t, x, y = _path_xy(flight)
+    upto = t <= snap.t_s + 1e-9
+    if np.any(upto):
+        ax.plot(x[upto], y[upto], color="white", lw=1.4, zorder=4, path_effects=_DARK_EDGE)
+        ax.plot(x[upto][-1], y[upto][-1], marker="o", ms=6, mfc="white", mec="black", zorder=5)
+    known = flight.estimate_t_s <= snap.t_s + 1e-9
+    estimate = None
+    if np.any(known):
+        i = int(np.nonzero(known)[0][-1])
+        estimate = (float(flight.estimate_x_m[i]), float(flight.estimate_y_m[i]))
+    _draw_markers(ax, flight, estimate)
+    phase = flight.phase_at(np.array([snap.t_s]))[0]
+    ax.set_title(f"({number})  t = {snap.t_s:.1f} s  {str(phase).lower()}", fontsize=10)
+    return image
+
+
+def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]) -> None:
+    for t0, t1, name in flight.phase_spans():
+        if t1 > t0:
+            ax.axvspan(t0, t1, color=phase_colour(name), alpha=0.14, lw=0, zorder=0)
+            ax.text((t0 + t1) / 2, 0.98, name.lower(), transform=ax.get_xaxis_transform(),
+                    ha="center", va="top", fontsize=8, color="0.25", clip_on=True)
+    t = flight.sample_t_s
+    handles: list[Any] = []
+    if t.size:
+        ax.plot(t, flight.reading, color="0.2", lw=0.9, zorder=2)
+        handles.append(Line2D([], [], color="0.2", lw=0.9, label="reading"))
+        det = flight.detection
+        if np.any(det):
+            ax.plot(t[det], flight.reading[det], marker="^", ms=5, ls="none",
+                    mfc=OKABE_ITO["vermillion"], mec="black", mew=0.4, zorder=3)
+        handles.append(Line2D([], [], marker="^", ms=5, ls="none", mfc=OKABE_ITO["vermillion"],
+                              mec="black", mew=0.4, label=f"detection ({int(det.sum())})"))
+    else:
+        ax.text(0.5, 0.5, "no samples in the log", transform=ax.transAxes, ha="center")
+    if flight.threshold is not None:
+        ax.axhline(flight.threshold, color=OKABE_ITO["blue"], ls="--", lw=1.2, zorder=1)
+        handles.append(Line2D([], [], color=OKABE_ITO["blue"], ls="--", lw=1.2,
+                              label=f"threshold {flight.threshold:g}"))
+    for number, ts in enumerate(snapshot_times, start=1):
+        ax.axvline(ts, color="0.35", ls=":", lw=1.0, zorder=1)
+        ax.text(ts, 1.0, f"({number})", transform=ax.get_xaxis_transform(), ha="center",
+                va="bottom", fontsize=8, color="0.25")
+    ax.set_xlim(0.0, max(flight.last_t_s, 1e-6))
+    ax.set_xlabel("mission time t (s)")
+    ax.set_ylabel("gas reading (sensor units)")
+    ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
+
+
+def _draw_text(ax: Axes, flight: FlightData) -> None:
+    ax.axis("off")
+    y = 1.0
+    if flight.cut_short:
+        ax.text(0.0, y, CUT_SHORT_NOTE, transform=ax.transAxes, va="top", fontsize=10,
+                color=OKABE_ITO["vermillion"], fontweight="bold")
+        y -= 0.11
+    rows = summary_lines(flight)
+    width = max(len(label) for label, _ in rows)
+    block = "\n".join(f"{label:<{width}}  {value}" for label, value in rows)
+    ax.text(0.0, y, block, transform=ax.transAxes, va="top", family="monospace", fontsize=9,
+            linespacing=1.35)
+
+
+def _title(flight: FlightData) -> str:
+    cfg = flight.config
+    scenario = cfg.get("scenario", {}) if isinstance(cfg.get("scenario"), dict) else {}
+    planner = cfg.get("planner", {}) if isinstance(cfg.get("planner"), dict) else {}
+    parts = [flight.path.name]
+    if scenario:
+        parts.append(f"scenario {scenario.get('name', '?')}, seed {scenario.get('seed', '?')}")
+    if planner:
+        parts.append(f"planner {planner.get('name', '?')}")
+    return "  ·  ".join(parts)
+
+
+def build_flight_figure(flight: FlightData) -> Figure:
+    """The whole picture as a matplotlib ``Figure`` (not yet saved)."""
+    fig = Figure(figsize=(16.0, 10.0), dpi=100, layout="constrained")
+    outer = fig.add_gridspec(2, 2, height_ratios=[2.5, 1.0], width_ratios=[1.0, 1.75])
+    ax_overview = fig.add_subplot(outer[0, 0])
+    snaps_grid = outer[0, 1].subgridspec(2, 3)
+    snap_axes = [fig.add_subplot(snaps_grid[i // 3, i % 3]) for i in range(N_SNAPSHOTS)]
+    ax_text = fig.add_subplot(outer[1, 0])
+    ax_readings = fig.add_subplot(outer[1, 1])
+
+    _draw_overview(ax_overview, flight)
+    chosen = snapshot_indices(flight)
+    image = None
+    for number, (ax, idx) in enumerate(zip(snap_axes, chosen, strict=False), start=1):
+        image = _draw_snapshot(ax, flight, flight.maps[idx], number)
+    for ax in snap_axes[len(chosen):]:
+        _set_arena(ax, flight)
+        ax.text(0.5, 0.5, "no map snapshot", transform=ax.transAxes, ha="center", color="0.4")
+    for i, ax in enumerate(snap_axes):
+        if i // 3 == 1:
+            ax.set_xlabel("x (m)")
+        else:
+            ax.tick_params(labelbottom=False)
+        if i % 3 == 0:
+            ax.set_ylabel("y (m)")
+        else:
+            ax.tick_params(labelleft=False)
+    if image is not None:
+        cbar = fig.colorbar(image, ax=snap_axes, shrink=0.8, pad=0.01)
+        cbar.set_label("LMLS p / max p (per panel)")
+    _draw_readings(ax_readings, flight, [flight.maps[i].t_s for i in chosen])
+    _draw_text(ax_text, flight)
+    title = _title(flight)
+    if flight.cut_short:
+        title += f"  ·  {CUT_SHORT_NOTE}"
+    fig.suptitle(title, fontsize=13)
+    return fig
+
+
+def render_flight_report(flight: FlightData, out_png: str | Path) -> Path:
+    """Draw ``flight`` into ``out_png`` (parents created); returns the path."""
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig = build_flight_figure(flight)
+    fig.savefig(out, format="png")
+    return out

@@ -1,0 +1,97 @@
+"""Fixtures for the report tests: a synthetic log in DESIGN.md's format, and real ones.
+
+The synthetic log follows the flight-log format exactly (written with the project's own
+``FlightLogWriter``) so the parser and the pictures can be checked on a known flight;
+the real logs come from the batch simulator when it is installed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from companion.config import Config, default_config_path, load_config
+from companion.flight_log import FlightLogWriter
+
+
+def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0) -> Path:
+    """A plausible exp1-like flight: survey, seek towards (1.8, 1.8), finish."""
+    rng = np.random.default_rng(seed)
+    cfg: Config = load_config(default_config_path())
+    source = np.array([1.8, 1.8])
+    wind = np.array([-0.05, -0.05])
+    n_x = n_y = 20
+    x_c = (np.arange(n_x) + 0.5) * 0.1
+    y_c = (np.arange(n_y) + 0.5) * 0.1
+    gx, gy = np.meshgrid(x_c, y_c)
+    survey = [(1.0, 1.0), *cfg.planner.survey]
+    seek = [(0.6, 0.8), (0.9, 1.1), (1.2, 1.3), (1.45, 1.55), (1.65, 1.7), (1.78, 1.79)]
+    route = np.array(survey + seek)
+    n_survey = len(survey)
+    t = 0.0
+    with FlightLogWriter(path, fsync_interval_s=60.0) as log:
+        log.write("config", 0.0, config=cfg.model_dump(mode="json"))
+        log.write("phase", 0.0, phase="SURVEY")
+        log_map = np.full((n_y, n_x), 1.0 / (n_x * n_y))
+        pos = route[0].copy()
+        for k, target in enumerate(route[1:], start=1):
+            if k == n_survey:
+                log.write("phase", t, phase="seek")  # lower case on purpose
+            log.write("waypoint", t, k=k, x=float(target[0]), y=float(target[1]))
+            steps = max(2, int(np.linalg.norm(target - pos) / 0.075))
+            for s in range(1, steps + 1):
+                t += 0.5
+                p = pos + (target - pos) * s / steps
+                d = np.linalg.norm(p - source)
+                reading = float(2.0 * np.exp(-d / 0.4) + rng.normal(0.0, 0.05))
+                log.write(
+                    "sample",
+                    t,
+                    x=float(p[0]),
+                    y=float(p[1]),
+                    reading=reading,
+                    detection=bool(reading > cfg.estimator.threshold),
+                    wind_u=float(wind[0]),
+                    wind_v=float(wind[1]),
+                )
+            pos = target.copy()
+            sharp = 0.15 + 1.0 / (k + 1)
+            bump = np.exp(-((gx - source[0]) ** 2 + (gy - source[1]) ** 2) / (2 * sharp**2))
+            log_map = 0.3 * log_map + 0.7 * bump / bump.sum()
+            log_map /= log_map.sum()
+            log.write(
+                "map",
+                t,
+                shape=[n_y, n_x],
+                cell_m=[0.1, 0.1],
+                origin_m=[0.0, 0.0],
+                p=log_map,
+            )
+            log.write("estimate", t, x=float(pos[0]) + 0.02, y=float(pos[1]) + 0.01)
+        log.write("phase", t, phase="FINISH")
+        if with_summary:
+            log.write(
+                "summary",
+                t,
+                status="success",
+                estimate={"x": 1.79, "y": 1.80},
+                credible_50={"cells": 3, "bbox": [1.7, 1.9, 1.7, 1.9]},
+                credible_90={"cells": 9, "bbox": [1.6, 2.0, 1.6, 2.0]},
+                error_m=0.01,
+                time_s=t,
+                waypoints=len(route) - 1,
+                path_m=8.3,
+                battery_left=0.71,
+                mean_reading=0.42,
+                utility=1.2,
+                source={"x": float(source[0]), "y": float(source[1])},
+                time_to_localize_s=t - 3.0,
+            )
+    return path
+
+
+@pytest.fixture(scope="session")
+def synthetic_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_synthetic_log(tmp_path_factory.mktemp("synth") / "flight.jsonl")

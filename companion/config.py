@@ -163,6 +163,12 @@ class PlannerConfig(_Model):
     t_min: float = Field(1e-3, gt=0.0, description="T never drops below this")
     isa_pull: float = Field(0.5, ge=0.0, le=1.0, description="ISA's weight towards best reading")
     tabu_length: int = Field(4, ge=1)
+    tabu_cone_deg: float = Field(
+        30.0, gt=0.0, lt=180.0, description="TS: a heading this close to a tabu one is tabu"
+    )
+    map_update_interval_s: float = Field(
+        0.0, ge=0.0, description="feed the LMLS at most this often (the highest reading of the gap)"
+    )
     stop_reading: float = Field(math.inf, gt=0.0, description="stop on a reading this high")
     survey: tuple[tuple[float, float], ...] = Field(
         ((1.0, 0.3), (1.7, 0.3), (1.7, 1.7), (0.3, 1.7), (0.3, 0.3)),

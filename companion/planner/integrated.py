@@ -1,0 +1,70 @@
+"""Step lengths and the integrated move of Fig. 7 (paper section 5.3, eqs. 27–28).
+
+After the survey, at every waypoint p_k the UAV either follows its (ISA) heading,
+
+    p_{k+1} = p_k + θ_k γ / [ψ_k] + β                       (eq. 28)
+
+when Δψ ≥ ε or λ < Λ(T), or turns to the LMLS heuristic h(t_k), the most probable
+source cell,
+
+    p_{k+1} = p_k + θ_{h(t_k)} γ / [ψ_k] + β                (eq. 27)
+
+when it lost the rising gradient (Δψ < ε and λ ≥ Λ(T)). [ψ_k] is the mean reading of
+the leg p_{k−1} → p_k normalised to (0, 1] by the highest reading so far and floored at
+1 / step_cap, so the step runs from γ (strong plume) to step_cap · γ (no plume): never
+shorter than the waypoint resolution γ. β ~ N(0, β_m² I) is the small random deviation.
+
+The plain metaheuristics of section 4 (eqs. 9–12) use a fixed step instead: v = γ / ζ
+when they keep their heading and ζ v = γ for an arbitrary move, so even their shorter
+moves respect the waypoint resolution.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from companion.planner.annealing import keeps_direction
+from companion.planner.directions import Move, StepContext, pull_towards
+from companion.planner.geofence import Vec, unit
+
+
+def normalised_leg_mean(mean_reading: float, psi_max: float, step_cap: float) -> float:
+    """[ψ_k] normalised to (0, 1]: mean / max reading so far, floored at 1 / step_cap."""
+    floor = 1.0 / step_cap
+    if psi_max <= 0.0 or not np.isfinite(mean_reading):
+        return floor
+    return float(min(max(mean_reading / psi_max, floor), 1.0))
+
+
+def integrated_step_m(gamma_m: float, psi_norm: float) -> float:
+    """Eqs. 27–28 step length γ / [ψ_k], with [ψ_k] in [1/step_cap, 1]."""
+    if not 0.0 < psi_norm <= 1.0:
+        raise ValueError(f"[psi_k] must lie in (0, 1], got {psi_norm}")
+    return gamma_m / psi_norm
+
+
+def metaheuristic_step_m(gamma_m: float, zeta: float, move: Move) -> float:
+    """Eqs. 9–12 step: v = γ / ζ to keep the heading, ζ v = γ for an arbitrary move."""
+    v = gamma_m / zeta
+    return v if move.kind == "keep" else zeta * v
+
+
+def integrated_move(
+    ctx: StepContext,
+    heuristic_xy: Vec,
+    epsilon: float,
+    pull: float,
+    rng: np.random.Generator,
+) -> Move:
+    """Fig. 7's choice: ISA heading θ''_k (eq. 28) or the heuristic direction (eq. 27)."""
+    lam = float(rng.uniform())
+    if keeps_direction(ctx.delta_psi, epsilon, ctx.temperature, lam):
+        return Move(pull_towards(ctx.heading, ctx.position, ctx.best_xy, pull), "keep")
+    return Move(unit(heuristic_xy - ctx.position, fallback=ctx.heading), "heuristic")
+
+
+def deviation(beta_m: float, rng: np.random.Generator) -> Vec:
+    """β: the small random deviation vector of eqs. 27–28, N(0, β_m² I) [m]."""
+    if beta_m <= 0.0:
+        return np.zeros(2)
+    return rng.normal(0.0, beta_m, size=2)

@@ -195,36 +195,63 @@ class FailsafeConfig(_Model):
 
 
 class PlumeConfig(_Model):
-    """The built-in simulated world: eq. 4 on a grid (see sim/plume.py)."""
+    """The built-in simulated world: eq. 4 on a grid (see sim/plume.py and sim/world.py).
+
+    psi is in reading units (a reading of 1.0 = the steady centre-line value 1 m downwind
+    of the source in a 0.05 m/s wind with the defaults below); in 2-D it is a density per
+    m^2 of the flight plane, so release_rate is in reading units * m^2 / s.
+    """
 
     dimensions: Literal[2, 3] = 2
-    cell_m: float = Field(0.05, gt=0.0)
-    margin_m: float = Field(1.0, ge=0.0, description="grid extends this far past the arena")
-    dt_s: float = Field(0.1, gt=0.0)
-    diffusivity_m2ps: float = Field(5e-4, gt=0.0, description="D_x = D_y")
-    diffusivity_z_m2ps: float = Field(5e-4, gt=0.0)
-    release_rate: float = Field(1.0, gt=0.0, description="Q of the source (units/s)")
-    source_height_m: float = Field(0.7, ge=0.0)
+    cell_m: float = Field(0.05, gt=0.0, description="grid cell, x, y (and z in 3-D)")
+    margin_m: float = Field(0.6, ge=0.0, description="grid extends this far past the arena")
+    dt_s: float = Field(0.1, gt=0.0, description="plume time step; diffusion is sub-stepped")
+    diffusivity_m2ps: float = Field(1e-3, gt=0.0, description="D_x = D_y")
+    diffusivity_z_m2ps: float = Field(1e-3, gt=0.0, description="D_z (3-D only)")
+    release_rate: float = Field(0.025, gt=0.0, description="Q of the source (units/s)")
+    source_height_m: float = Field(0.7, ge=0.0, description="3-D only: release height")
     height_m: float = Field(2.0, gt=0.0, description="3-D grid top")
-    settling_mps: float = Field(0.0, ge=0.0, description="u_set (eq. 5)")
-    deposition_mps: float = Field(0.0, ge=0.0, description="W_dep (eq. 5)")
+    settling_mps: float = Field(0.0, ge=0.0, description="u_set (eq. 5), 3-D only")
+    deposition_mps: float = Field(0.0, ge=0.0, description="W_dep (eq. 5), 3-D only")
+    boundary: Literal["open", "closed"] = Field(
+        "open", description='"open": outflow, clean inflow; "closed": no-flux walls (tests)'
+    )
     noise_std: float = Field(0.05, ge=0.0, description="Gaussian N(X, t) on readings")
     noise_relative: float = Field(0.1, ge=0.0, description="extra noise std per unit reading")
     distractors: int = Field(2, ge=0, le=20, description="puff sources near the arena")
-    distractor_rate_hz: float = Field(0.05, ge=0.0)
-    distractor_mass: float = Field(2.0, ge=0.0)
+    distractor_rate_hz: float = Field(0.05, ge=0.0, description="releases per second, each")
+    distractor_mass: float = Field(0.1, ge=0.0, description="mass of one puff (units)")
+    distractor_distance_m: tuple[float, float] = Field(
+        (0.2, 0.5), description="distractors sit this far outside the arena edge, upwind"
+    )
     spinup_s: float = Field(60.0, ge=0.0, description="plume runs this long before t = 0")
+
+    @model_validator(mode="after")
+    def _check(self) -> PlumeConfig:
+        lo, hi = self.distractor_distance_m
+        if not 0.0 <= lo <= hi:
+            raise ValueError("distractor_distance_m must be [low, high] with 0 <= low <= high")
+        return self
 
 
 class WindConfig(_Model):
-    kind: Literal["constant", "gusty", "variant"] = "constant"
+    """Mean wind and its fluctuations (sim/wind.py). Unset values come from the scenario."""
+
+    kind: Literal["constant", "gusty", "variant"] | None = Field(
+        None, description="None: the scenario's own kind"
+    )
     speed_mps: float | None = Field(None, ge=0.0, description="None: the scenario's speed")
     direction_deg: float | None = Field(
         None, description="direction the wind blows towards, from +x counter-clockwise"
     )
-    speed_std_mps: float = Field(0.01, ge=0.0)
-    direction_std_deg: float = Field(10.0, ge=0.0)
-    tau_s: float = Field(10.0, gt=0.0, description="Ornstein-Uhlenbeck correlation time")
+    speed_std_mps: float = Field(0.01, ge=0.0, description="gusty: OU std of the speed")
+    direction_std_deg: float = Field(10.0, ge=0.0, description="gusty: OU std of the direction")
+    tau_s: float = Field(10.0, gt=0.0, description="gusty: Ornstein-Uhlenbeck correlation time")
+    variant_speed_std_mps: float = Field(0.02, ge=0.0, description="variant: OU std, speed")
+    variant_direction_std_deg: float = Field(
+        45.0, ge=0.0, description="variant: OU std of the direction"
+    )
+    variant_tau_s: float = Field(3.0, gt=0.0, description="variant: OU correlation time")
 
 
 class WorldConfig(_Model):

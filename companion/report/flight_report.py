@@ -111,7 +111,7 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
         rows.append(("waypoints", _fmt(s.get("waypoints"), "d")))
         rows.append(("path", _fmt(s.get("path_m"), ".2f", " m")))
         battery = s.get("battery_left")
-        percent = 100.0 * float(battery) if _is_num(battery) else None
+        percent = 100.0 * battery if isinstance(battery, int | float) else None
         rows.append(("battery left", _fmt(percent, ".0f", " %")))
         rows.append(("utility", _fmt(s.get("utility"), ".3f")))
         rows.append(("localized at", _fmt(s.get("time_to_localize_s"), ".1f", " s")))

@@ -95,3 +95,61 @@ def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0)
 @pytest.fixture(scope="session")
 def synthetic_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_synthetic_log(tmp_path_factory.mktemp("synth") / "flight.jsonl")
+
+
+def simulate_log(path: Path, scenario: str = "exp1", seed: int = 1) -> Path:
+    """A real flight log from the batch simulator, run in-process through the CLI."""
+    from companion.cli import main
+
+    config = default_config_path()
+    code = main(["simulate", "--config", str(config), "--scenario", scenario,
+                 "--seed", str(seed), "--log", str(path)])
+    if code not in (0, 1) or not path.exists():
+        raise RuntimeError(f"companion simulate exited {code} without a log at {path}")
+    return path
+
+
+@pytest.fixture(scope="session")
+def real_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    try:
+        import companion.commands.simulate  # noqa: F401
+    except ImportError:
+        pytest.skip("the batch simulator (companion simulate) is not in the tree yet")
+    return simulate_log(tmp_path_factory.mktemp("sim") / "exp1_seed1.jsonl")
+
+
+@pytest.fixture(params=["synthetic", "real"])
+def flight_log(request: pytest.FixtureRequest) -> Path:
+    """Each picture test runs on the synthetic log and on a real simulated one."""
+    name = "synthetic_log" if request.param == "synthetic" else "real_log"
+    path: Path = request.getfixturevalue(name)
+    return path
+
+
+def cut_mid_line(source: Path, dest: Path, keep_fraction: float = 0.6) -> Path:
+    """A copy of a log cut part-way through a line (a power loss mid-write)."""
+    text = source.read_text(encoding="utf-8")
+    cut = int(len(text) * keep_fraction)
+    while text[cut - 1] == "\n":  # make sure the cut falls inside a line
+        cut += 1
+    dest.write_text(text[:cut], encoding="utf-8")
+    return dest
+
+
+def corrupt_middle(source: Path, dest: Path) -> tuple[Path, int]:
+    """A copy with a garbage line in the middle; returns the path and its line number."""
+    lines = source.read_text(encoding="utf-8").splitlines(keepends=True)
+    middle = len(lines) // 2
+    lines.insert(middle, '{"t": 12.0, "type": "sample", "x": 0.4,, garbage\n')
+    dest.write_text("".join(lines), encoding="utf-8")
+    return dest, middle + 1
+
+
+@pytest.fixture
+def truncated_log(flight_log: Path, tmp_path: Path) -> Path:
+    return cut_mid_line(flight_log, tmp_path / "cut.jsonl")
+
+
+@pytest.fixture
+def corrupt_log(flight_log: Path, tmp_path: Path) -> tuple[Path, int]:
+    return corrupt_middle(flight_log, tmp_path / "corrupt.jsonl")

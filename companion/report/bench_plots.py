@@ -1,0 +1,213 @@
+"""What ``companion bench --out DIR`` writes: box plots (the paper's Figs. 3–4) and tables.
+
+``write_bench_outputs(rows, out_dir)`` takes the bench rows (DESIGN.md: one per
+scenario × planner × wind, with the per-trial values under ``trials_detail``) and writes
+
+- ``bench_boxplots.png``: utility, error and mission time per planner, one box per
+  wind, all scenarios pooled; plus ``bench_boxplots_<scenario>.png`` per scenario
+  when there are several;
+- ``bench_table.md`` and ``bench_table.csv``: the rows without ``trials_detail``.
+
+``trials_detail`` may be a list of per-trial records (``[{"error_m": ..}, ..]``) or
+columns (``{"error_m": [..], ..}``); a trial's metric that is missing or null is left
+out of that box.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from companion.report.flight_report import OKABE_ITO
+
+TABLE_COLUMNS = (
+    "scenario",
+    "planner",
+    "wind",
+    "trials",
+    "success_rate",
+    "median_error_m",
+    "p90_error_m",
+    "median_time_s",
+    "median_waypoints",
+    "mean_battery_left",
+    "mean_utility",
+)
+BOX_METRICS = (
+    ("utility", "utility (eqs. 17–20)"),
+    ("error_m", "error to source (m)"),
+    ("time_s", "mission time (s)"),
+)
+SUCCESS_ERROR_M = 0.10
+WIND_COLOURS = (
+    OKABE_ITO["sky_blue"],
+    OKABE_ITO["vermillion"],
+    OKABE_ITO["bluish_green"],
+    OKABE_ITO["orange"],
+    OKABE_ITO["reddish_purple"],
+    OKABE_ITO["blue"],
+    OKABE_ITO["yellow"],
+)
+
+
+def trial_values(row: Mapping[str, Any], metric: str) -> np.ndarray:
+    """The finite per-trial values of ``metric`` in one bench row (may be empty)."""
+    detail = row.get("trials_detail")
+    raw: Iterable[Any]
+    if isinstance(detail, Mapping):
+        column = detail.get(metric, [])
+        raw = column if isinstance(column, list | tuple) else []
+    elif isinstance(detail, list | tuple):
+        raw = (t.get(metric) for t in detail if isinstance(t, Mapping))
+    else:
+        raw = []
+    values = [float(v) for v in raw if _finite(v)]
+    return np.array(values, dtype=float)
+
+
+def _finite(value: Any) -> bool:
+    return (
+        isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    )
+
+
+def _ordered(values: Iterable[Any]) -> list[str]:
+    return list(dict.fromkeys(str(v) for v in values))
+
+
+def _draw_metric(
+    ax: Axes,
+    rows: Sequence[Mapping[str, Any]],
+    metric: str,
+    label: str,
+    planners: list[str],
+    winds: list[str],
+) -> None:
+    width = 0.8 / max(len(winds), 1)
+    for w_index, wind in enumerate(winds):
+        data, positions = [], []
+        for p_index, planner in enumerate(planners):
+            chosen = [r for r in rows if str(r.get("planner")) == planner
+                      and str(r.get("wind")) == wind]
+            values = np.concatenate([trial_values(r, metric) for r in chosen] or [np.empty(0)])
+            if values.size:
+                data.append(values)
+                positions.append(p_index - 0.4 + width * (w_index + 0.5))
+        if not data:
+            continue
+        colour = WIND_COLOURS[w_index % len(WIND_COLOURS)]
+        ax.boxplot(
+            data,
+            positions=positions,
+            widths=width * 0.85,
+            patch_artist=True,
+            manage_ticks=False,
+            boxprops={"facecolor": colour, "edgecolor": "black", "alpha": 0.85},
+            medianprops={"color": "black", "linewidth": 1.6},
+            whiskerprops={"color": "black"},
+            capprops={"color": "black"},
+            flierprops={"marker": "o", "markersize": 3, "markerfacecolor": colour,
+                        "markeredgecolor": "black", "markeredgewidth": 0.4},
+        )
+    if metric == "error_m":
+        ax.axhline(SUCCESS_ERROR_M, color="0.3", ls="--", lw=1.0, zorder=1.5)
+    ax.set_xticks(range(len(planners)), planners)
+    ax.set_xlim(-0.6, len(planners) - 0.4)
+    ax.set_xlabel("planner")
+    ax.set_ylabel(label)
+    ax.grid(axis="y", color="0.9")
+    ax.set_axisbelow(True)
+
+
+def build_bench_figure(rows: Sequence[Mapping[str, Any]], title: str) -> Figure:
+    """Three panels (utility, error, time), planners along x, one box per wind."""
+    planners = _ordered(r.get("planner") for r in rows)
+    winds = _ordered(r.get("wind") for r in rows)
+    fig = Figure(figsize=(min(16.0, max(9.0, 2.0 + 0.9 * len(planners) * 3)), 5.0), dpi=100,
+                 layout="constrained")
+    axes = fig.subplots(1, len(BOX_METRICS))
+    for ax, (metric, label) in zip(axes, BOX_METRICS, strict=True):
+        _draw_metric(ax, rows, metric, label, planners, winds)
+    handles = [Patch(fc=WIND_COLOURS[i % len(WIND_COLOURS)], ec="black", label=f"wind: {w}")
+               for i, w in enumerate(winds)]
+    handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0,
+                          label=f"success: error ≤ {SUCCESS_ERROR_M:.2f} m"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles),
+               frameon=False, fontsize=9)
+    trials = sorted({int(r["trials"]) for r in rows if _finite(r.get("trials"))})
+    trials_text = f"{trials[0]}" if len(trials) == 1 else "/".join(map(str, trials)) or "?"
+    fig.suptitle(f"{title}  ·  {trials_text} trials per scenario, planner and wind",
+                 fontsize=12)
+    return fig
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        return "" if not math.isfinite(value) else f"{value:.4g}"
+    return "" if value is None else str(value)
+
+
+def table_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """DESIGN.md's columns first, then any other scalar fields the rows carry."""
+    extra = _ordered(
+        k for r in rows for k, v in r.items()
+        if k not in TABLE_COLUMNS and k != "trials_detail" and not isinstance(v, dict | list)
+    )
+    present = [c for c in TABLE_COLUMNS if any(c in r for r in rows)]
+    return present + extra
+
+
+def write_table_markdown(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    columns = table_columns(rows)
+    lines = ["| " + " | ".join(columns) + " |",
+             "| " + " | ".join("---" for _ in columns) + " |"]
+    lines += ["| " + " | ".join(_cell(r.get(c)) for c in columns) + " |" for r in rows]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def write_table_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    columns = table_columns(rows)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(columns)
+        for r in rows:
+            writer.writerow(["" if r.get(c) is None else r.get(c) for c in columns])
+    return path
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-") or "scenario"
+
+
+def write_bench_outputs(rows: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    """Box plots and tables for the bench rows into ``out_dir``; the paths written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    scenarios = _ordered(r.get("scenario") for r in rows)
+    if rows:
+        pooled = out / "bench_boxplots.png"
+        title = "scenario " + scenarios[0] if len(scenarios) == 1 else (
+            "scenarios " + ", ".join(scenarios) + " pooled")
+        build_bench_figure(rows, title).savefig(pooled, format="png")
+        written.append(pooled)
+        if len(scenarios) > 1:
+            for scenario in scenarios:
+                subset = [r for r in rows if str(r.get("scenario")) == scenario]
+                path = out / f"bench_boxplots_{_slug(scenario)}.png"
+                build_bench_figure(subset, f"scenario {scenario}").savefig(path, format="png")
+                written.append(path)
+    written.append(write_table_markdown(rows, out / "bench_table.md"))
+    written.append(write_table_csv(rows, out / "bench_table.csv"))
+    return written

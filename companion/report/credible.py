@@ -1,9 +1,9 @@
 """Credible regions of an LMLS snapshot, recomputed from ``p`` for the pictures.
 
 The q-credible region is the smallest set of cells that holds a share q of the map's
-mass (DESIGN.md, "Source estimate"): sort the cells by probability, most probable
-first, and keep the shortest prefix whose cumulative sum reaches q. Recomputing it
-here means a log cut short (no summary) still shows its regions.
+mass (DESIGN.md, "Source estimate"), computed by the estimator's
+``smallest_credible_region`` from the last logged ``p``, so a log cut short (no
+summary) still shows its regions. ``mask_outline`` turns a region into line segments.
 """
 
 from __future__ import annotations
@@ -11,25 +11,25 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from companion.estimator.credible_region import smallest_credible_region
+
 BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float64]
 
 
 def credible_mask(p: FloatArray, mass: float) -> BoolArray:
-    """Cells of the smallest set holding ``mass`` (0 < mass ≤ 1) of ``p``'s total."""
-    if not 0.0 < mass <= 1.0:
-        raise ValueError(f"mass must be in (0, 1], got {mass}")
-    flat = np.asarray(p, dtype=float).ravel()
-    total = flat.sum()
-    mask = np.zeros(flat.shape, dtype=bool)
+    """Cells of the smallest set holding ``mass`` (0 < mass ≤ 1) of ``p``'s total.
+
+    The estimator's own rule (``smallest_credible_region``), so the picture and the
+    summary agree; only the mask is needed here.
+    """
+    p = np.asarray(p, dtype=float)
+    total = float(p.sum())
     if not total > 0.0:
-        return mask.reshape(np.shape(p))
-    order = np.argsort(-flat, kind="stable")
-    cumulative = np.cumsum(flat[order]) / total
-    # n = 1 + number of prefixes still short of the mass (float slack for q = 1).
-    n = int(np.searchsorted(cumulative, mass - 1e-12, side="left")) + 1
-    mask[order[: min(n, flat.size)]] = True
-    return mask.reshape(np.shape(p))
+        if not 0.0 < mass <= 1.0:
+            raise ValueError(f"mass must be in (0, 1], got {mass}")
+        return np.zeros(p.shape, dtype=bool)
+    return smallest_credible_region(p / total, mass, (0.0, 0.0), (1.0, 1.0)).mask
 
 
 def mask_outline(

@@ -44,8 +44,9 @@ def smallest_credible_region(
     flat = p.ravel()
     order = np.argsort(-flat, kind="stable")  # highest first; ties by row-major index
     cumulative = np.cumsum(flat[order])
-    # the first prefix reaching the mass; rounding may leave the total a hair under 1
-    k = min(int(np.searchsorted(cumulative, mass * cumulative[-1], side="left")), flat.size - 1)
+    # the first prefix reaching the mass, up to rounding in the cumulative sum (1e-12)
+    target = mass * cumulative[-1] * (1.0 - 1e-12)
+    k = min(int(np.searchsorted(cumulative, target, side="left")), flat.size - 1)
     chosen = order[: k + 1]
     flat_mask = np.zeros(flat.size, dtype=bool)
     flat_mask[chosen] = True

@@ -44,36 +44,56 @@ class SimulatedWorld(Protocol):
 class _MissionClockPacer:
     """Sleeps until the mission clock reaches the next sample time.
 
-    Rate of the mission clock against the loop's clock (speed factor) is estimated
-    from the last wake-up: ``k = d(mission) / d(loop)``; the next sleep is
-    ``(t_next - t_now) / k`` loop seconds, clamped to [min_sleep_s, period_s].
+    The mission clock's rate against the loop's clock (the speed factor) is measured
+    over baselines of at least ``baseline_s`` loop seconds, ``k = Δmission / Δloop``
+    (a clock that follows time_boot_ms may advance in steps, so short baselines would
+    lie); until it is known the pacer polls every ``min_sleep_s``. Each sleep is
+    ``(t_next − t_now) / k`` loop seconds, clamped to [min_sleep_s, max_sleep_s].
     """
 
-    def __init__(self, clock: Clock, period_s: float, min_sleep_s: float = 0.002) -> None:
+    def __init__(
+        self,
+        clock: Clock,
+        period_s: float,
+        min_sleep_s: float = 0.002,
+        max_sleep_s: float = 0.5,
+        baseline_s: float = 0.05,
+    ) -> None:
         self._clock = clock
         self._period_s = period_s
         self._min_sleep_s = min_sleep_s
-        self._speed = 1.0
-        self._last: tuple[float, float] | None = None  # (loop time, mission time)
+        self._max_sleep_s = max_sleep_s
+        self._baseline_s = baseline_s
+        self._speed: float | None = None
+        self._ref: tuple[float, float] | None = None  # (loop time, mission time)
         self._next_s: float | None = None
+
+    def _measure(self, now_loop: float, now_s: float) -> None:
+        if self._ref is None or now_s < self._ref[1]:
+            self._ref = (now_loop, now_s)  # first call, or the clock went back (reboot)
+            return
+        d_loop, d_mission = now_loop - self._ref[0], now_s - self._ref[1]
+        if d_loop >= self._baseline_s:
+            if d_mission > 0.0:
+                self._speed = d_mission / d_loop
+            self._ref = (now_loop, now_s)
 
     async def wait(self) -> float:
         """Return the mission time once it has reached the next sample time."""
         loop = asyncio.get_running_loop()
         while True:
             now_loop, now_s = loop.time(), self._clock()
-            if self._last is not None:
-                d_loop, d_mission = now_loop - self._last[0], now_s - self._last[1]
-                if d_loop > 1e-4 and d_mission > 0.0:
-                    self._speed = d_mission / d_loop
-            self._last = (now_loop, now_s)
-            if self._next_s is None or now_s - self._next_s > self._period_s:
-                self._next_s = now_s  # first sample, or the clock jumped: restart the grid
-            if now_s >= self._next_s:
-                self._next_s += self._period_s
+            self._measure(now_loop, now_s)
+            next_s = self._next_s
+            if next_s is None or abs(now_s - next_s) > self._period_s:
+                next_s = now_s  # first sample, or the clock jumped: restart the grid
+            if now_s >= next_s:
+                self._next_s = next_s + self._period_s
                 return now_s
-            sleep_s = (self._next_s - now_s) / max(self._speed, 1e-3)
-            await asyncio.sleep(min(max(sleep_s, self._min_sleep_s), self._period_s))
+            self._next_s = next_s
+            speed = self._speed
+            sleep_s = self._min_sleep_s if speed is None else (next_s - now_s) / speed
+            await asyncio.sleep(min(max(sleep_s, self._min_sleep_s), self._max_sleep_s))
 
 
 class _VirtualSensor:

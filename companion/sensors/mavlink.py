@@ -1,0 +1,171 @@
+"""Sensors that arrive as MAVLink messages through the autopilot's link (mavsdk).
+
+Gas: ``NAMED_VALUE_FLOAT`` (``name`` = ``sensors.mavlink.gas_name``, the ``value``
+field) or ``DEBUG_VECT`` (same name rule, field ``x``, ``y`` or ``z``), the way a gas
+sensor wired to the flight controller, or a small MCU on the MAVLink bus, reports.
+Wind: ``WIND_COV`` (the autopilot's wind estimate, NED; PX4 sends it only when EKF2
+estimates wind, see MAVLINK.md "Real PX4" (f)).
+
+All three come through ``MavlinkDirectAsync(system).subscribe_message(name)``, whose
+``fields_json`` is parsed with ``json.loads`` (NaN and Inf arrive as ``null``). The
+message's own time (``time_boot_ms`` or ``time_usec``, the autopilot's boot clock,
+which the mission clock follows) stamps the reading; ``time_source = "receipt"``
+stamps it with ``clock()`` at arrival instead (for a sensor with its own clock).
+mavlink_direct is used for wind too, rather than ``Telemetry.subscribe_wind()``,
+because it keeps WIND_COV's ``time_usec``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import math
+from typing import Any
+
+from companion.config import MavlinkSensorConfig
+from companion.errors import ConfigError, SensorError
+from companion.sensors.base import GasReading, LatestReading, SensorStats, WindReading
+from companion.sensors.ned import ned_vector_to_arena
+from companion.sensors.virtual import Clock
+
+log = logging.getLogger(__name__)
+
+# time_usec above this is UNIX epoch time, not time since boot (MAVLink allows both):
+# 1e15 µs since boot would be ~31 years of uptime.
+_EPOCH_USEC = 1e15
+_RESUBSCRIBE_S = 1.0
+
+
+def _number(value: object) -> float:
+    """A JSON field as float: ``null`` (MAVLink NaN/Inf) → NaN; anything else non-numeric
+    raises ValueError."""
+    if value is None:
+        return math.nan
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"not a number: {value!r}")
+    return float(value)
+
+
+def message_time_s(fields: dict[str, Any]) -> float | None:
+    """Seconds since the sender's boot from ``time_boot_ms`` or ``time_usec``, if present."""
+    if isinstance(fields.get("time_boot_ms"), int | float):
+        return float(fields["time_boot_ms"]) / 1e3
+    usec = fields.get("time_usec")
+    if isinstance(usec, int | float) and 0 < usec < _EPOCH_USEC:
+        return float(usec) / 1e6
+    return None
+
+
+class _MavlinkSubscription:
+    """One ``subscribe_message(name)`` stream feeding ``_handle`` from a task.
+
+    A failure of the subscription itself (mavsdk error) is a SensorError, logged once
+    per outage; the subscription is retried every second until ``stop()``.
+    """
+
+    def __init__(self, system: object, message_name: str, clock: Clock, time_source: str) -> None:
+        self.stats = SensorStats()
+        self._system = system
+        self._message_name = message_name
+        self._clock = clock
+        self._time_source = time_source
+        self._task: asyncio.Task[None] | None = None
+
+    async def start(self) -> None:
+        if self._task is None:
+            self._task = asyncio.get_running_loop().create_task(
+                self._run(), name=f"mavlink-{self._message_name}"
+            )
+
+    async def stop(self) -> None:
+        task, self._task = self._task, None
+        if task is not None:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+
+    async def _run(self) -> None:
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
+        from mavsdk.exceptions import MavsdkError
+
+        in_outage = False
+        while True:
+            try:
+                direct = MavlinkDirectAsync(self._system)
+                async for message in direct.subscribe_message(self._message_name):
+                    in_outage = False
+                    self._handle_json(message.fields_json)
+            except MavsdkError as exc:
+                if not in_outage:
+                    error = SensorError(f"MAVLink {self._message_name} subscription failed: {exc}")
+                    self.stats.errors += 1
+                    self.stats.last_error = str(error)
+                    log.error("%s", error)
+                    in_outage = True
+            await asyncio.sleep(_RESUBSCRIBE_S)
+
+    def _handle_json(self, fields_json: str) -> None:
+        try:
+            fields = json.loads(fields_json)
+            if not isinstance(fields, dict):
+                raise ValueError("fields_json is not an object")
+            self._handle(fields)
+        except (ValueError, KeyError) as exc:
+            self.stats.received += 1
+            self.stats.malformed += 1
+            log.debug("malformed %s: %s (%s)", self._message_name, fields_json, exc)
+
+    def _stamp(self, fields: dict[str, Any]) -> float:
+        if self._time_source == "message":
+            t_s = message_time_s(fields)
+            if t_s is not None:
+                return t_s
+        return self._clock()
+
+    def _handle(self, fields: dict[str, Any]) -> None:
+        raise NotImplementedError
+
+
+class MavlinkGasSensor(_MavlinkSubscription):
+    """Gas from NAMED_VALUE_FLOAT or DEBUG_VECT with the configured name."""
+
+    def __init__(self, system: object, cfg: MavlinkSensorConfig, clock: Clock) -> None:
+        if cfg.gas_message == "DEBUG_VECT" and cfg.gas_field not in ("x", "y", "z"):
+            raise ConfigError("sensors.mavlink.gas_field: DEBUG_VECT has fields x, y, z")
+        if cfg.gas_message == "NAMED_VALUE_FLOAT" and cfg.gas_field != "value":
+            raise ConfigError("sensors.mavlink.gas_field: NAMED_VALUE_FLOAT has only 'value'")
+        super().__init__(system, cfg.gas_message, clock, cfg.time_source)
+        self._name = cfg.gas_name
+        self._field = cfg.gas_field
+        self._held: LatestReading[GasReading] = LatestReading(self.stats)
+
+    def _handle(self, fields: dict[str, Any]) -> None:
+        name = fields.get("name")
+        if not isinstance(name, str) or name.rstrip("\x00") != self._name:
+            return  # another named value on the bus: not ours, not counted
+        value = _number(fields[self._field])
+        self._held.offer(GasReading(self._stamp(fields), value))
+
+    def latest(self, now_s: float, max_age_s: float) -> GasReading | None:
+        return self._held.latest(now_s, max_age_s)
+
+
+class MavlinkWindSensor(_MavlinkSubscription):
+    """Wind from WIND_COV (``wind_x`` north, ``wind_y`` east, m/s) in the arena frame."""
+
+    def __init__(
+        self, system: object, cfg: MavlinkSensorConfig, clock: Clock, x_axis_yaw_deg: float
+    ) -> None:
+        super().__init__(system, "WIND_COV", clock, cfg.time_source)
+        self._yaw_deg = x_axis_yaw_deg
+        self._held: LatestReading[WindReading] = LatestReading(self.stats)
+
+    def _handle(self, fields: dict[str, Any]) -> None:
+        north, east = _number(fields["wind_x"]), _number(fields["wind_y"])
+        u_mps, v_mps = ned_vector_to_arena(north, east, self._yaw_deg)
+        self._held.offer(WindReading(self._stamp(fields), u_mps, v_mps))
+
+    def latest(self, now_s: float, max_age_s: float) -> WindReading | None:
+        return self._held.latest(now_s, max_age_s)

@@ -139,8 +139,10 @@ def build_bench_figure(rows: Sequence[Mapping[str, Any]], title: str) -> Figure:
     axes = fig.subplots(1, len(BOX_METRICS))
     for ax, (metric, label) in zip(axes, BOX_METRICS, strict=True):
         _draw_metric(ax, rows, metric, label, planners, winds)
-    handles: list[Artist] = [Patch(fc=WIND_COLOURS[i % len(WIND_COLOURS)], ec="black", label=f"wind: {w}")
-               for i, w in enumerate(winds)]
+    handles: list[Artist] = [
+        Patch(fc=WIND_COLOURS[i % len(WIND_COLOURS)], ec="black", label=f"wind: {w}")
+        for i, w in enumerate(winds)
+    ]
     handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0,
                           label=f"success: error ≤ {SUCCESS_ERROR_M:.2f} m"))
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles),

@@ -20,9 +20,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib import patheffects
+from matplotlib import colormaps, patheffects
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
+from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
@@ -51,10 +52,13 @@ PHASE_COLOURS = {
     "FINISH": OKABE_ITO["reddish_purple"],
     "LAND": OKABE_ITO["blue"],
     "HOLD": OKABE_ITO["blue"],
+    "DONE": OKABE_ITO["reddish_purple"],
 }
 OTHER_PHASE_COLOUR = OKABE_ITO["black"]
 MAP_CMAP = "viridis"
 N_SNAPSHOTS = 6
+MIN_DECADES = 2  # the map colour scale spans at least 1e-2 .. 1 of the peak
+MAX_DECADES = 12  # and at most 1e-12 .. 1
 CUT_SHORT_NOTE = "log ends without a summary (cut short?)"
 _WHITE_EDGE = [patheffects.withStroke(linewidth=2.0, foreground="white")]
 _DARK_EDGE = [patheffects.Stroke(linewidth=2.6, foreground="black"), patheffects.Normal()]
@@ -128,7 +132,8 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
         cell_area = last.cell_x_m * last.cell_y_m
         for q in (0.5, 0.9):
             cells = int(credible_mask(last.p, q).sum())
-            rows.append((f"{q:.0%} region", f"{cells} cells, {cells * cell_area:.2f} m²"))
+            noun = "cell" if cells == 1 else "cells"
+            rows.append((f"{q:.0%} region", f"{cells} {noun}, {cells * cell_area:.2f} m²"))
     if flight.wind_u_mps.size and np.any(np.isfinite(flight.wind_u_mps)):
         u = float(np.nanmean(flight.wind_u_mps))
         v = float(np.nanmean(flight.wind_v_mps))
@@ -149,6 +154,21 @@ def _path_xy(flight: FlightData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if flight.sample_t_s.size:
         return flight.sample_t_s, flight.sample_x_m, flight.sample_y_m
     return flight.waypoint_t_s, flight.waypoint_x_m, flight.waypoint_y_m
+
+
+def _label_offsets(flight: FlightData) -> list[tuple[float, float]]:
+    """Offsets (points) of the waypoint labels, turned round a waypoint revisited.
+
+    A waypoint within 3% of the arena's size of earlier ones takes the next of four
+    corners, so revisits (a survey corner flown again while seeking) stay legible.
+    """
+    corners = [(4.0, 3.0), (4.0, -10.0), (-11.0, 3.0), (-11.0, -10.0)]
+    x_min, x_max, y_min, y_max = flight.bounds_m
+    near_m = 0.03 * max(x_max - x_min, y_max - y_min)
+    x, y = flight.waypoint_x_m, flight.waypoint_y_m
+    close = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) < near_m
+    earlier = np.tril(close, k=-1).sum(axis=1)
+    return [corners[int(n) % len(corners)] for n in earlier]
 
 
 def _set_arena(ax: Axes, flight: FlightData) -> None:
@@ -189,7 +209,7 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
             ax.add_collection(LineCollection(list(segs), colors=OKABE_ITO["blue"], lw=1.2,
                                              linestyles=ls, zorder=3))
             handles.append(Patch(fc=(0.0, 0.45, 0.7, alpha), ec=OKABE_ITO["blue"], ls=ls,
-                                 label=f"{q:.0%} credible region (t = {last.t_s:.0f} s)"))
+                                 label=f"{q:.0%} credible region (t = {last.t_s:.1f} s)"))
         ax.set_ylim(ax.get_ylim())  # imshow must not widen the arena view
     t, x, y = _path_xy(flight)
     if t.size >= 2:
@@ -201,6 +221,12 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
         for name in dict.fromkeys(phases):
             handles.append(Line2D([], [], color=phase_colour(str(name)), lw=2.2,
                                   label=f"path, {str(name).lower() or 'before first phase'}"))
+    det = flight.detection
+    if flight.sample_t_s.size and np.any(det):
+        ax.plot(flight.sample_x_m[det], flight.sample_y_m[det], marker="^", ms=4.5, ls="none",
+                mfc=OKABE_ITO["vermillion"], mec="black", mew=0.3, zorder=5)
+        handles.append(Line2D([], [], marker="^", ms=5, ls="none", mfc=OKABE_ITO["vermillion"],
+                              mec="black", mew=0.3, label="detection"))
     if t.size:
         ax.plot(x[0], y[0], marker="s", ms=8, mfc="white", mec="black", ls="none", zorder=6)
         handles.append(Line2D([], [], marker="s", ms=8, mfc="white", mec="black", ls="none",
@@ -208,10 +234,10 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
     if flight.waypoint_k.size:
         ax.plot(flight.waypoint_x_m, flight.waypoint_y_m, marker="o", ms=4.5, mfc="white",
                 mec="black", mew=0.8, ls="none", zorder=5)
-        for k, wx, wy in zip(flight.waypoint_k, flight.waypoint_x_m, flight.waypoint_y_m,
-                             strict=True):
-            ax.annotate(str(int(k)), (wx, wy), xytext=(4, 3), textcoords="offset points",
-                        fontsize=7, color="0.15", zorder=8, path_effects=_WHITE_EDGE[:1])
+        for k, wx, wy, offset in zip(flight.waypoint_k, flight.waypoint_x_m,
+                                     flight.waypoint_y_m, _label_offsets(flight), strict=True):
+            ax.annotate(str(int(k)), (wx, wy), xytext=offset, textcoords="offset points",
+                        fontsize=7, color="0.15", zorder=8, path_effects=_WHITE_EDGE)
         handles.append(Line2D([], [], marker="o", ms=4.5, mfc="white", mec="black", ls="none",
                               label="waypoint k"))
     estimate = flight.final_estimate_m
@@ -230,11 +256,42 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
                   fontsize=8, frameon=False)
 
 
-def _draw_snapshot(ax: Axes, flight: FlightData, snap: MapSnapshot, number: int) -> Any:
-    peak = float(snap.p.max())
-    rel = snap.p / peak if peak > 0 else snap.p
-    image = ax.imshow(rel, origin="lower", extent=snap.extent, cmap=MAP_CMAP, vmin=0.0, vmax=1.0,
-                      interpolation="nearest", zorder=1)
+def relative_map(p: np.ndarray) -> np.ndarray:
+    """``p / max p`` (all zeros stays zeros)."""
+    peak = float(p.max())
+    return p / peak if peak > 0 else np.zeros_like(p)
+
+
+def colour_decades(snaps: Sequence[MapSnapshot]) -> int:
+    """How many decades below the peak the map colours span, from the data.
+
+    A posterior after many updates spans hundreds of decades, a smooth early one two:
+    the scale reaches the lower quartile of the cells' ``log10(p / max p)`` over the
+    panels shown, kept between ``MIN_DECADES`` and ``MAX_DECADES``.
+    """
+    logs = []
+    for snap in snaps:
+        rel = relative_map(snap.p)
+        logs.append(np.log10(rel[rel > 0]))
+    values = np.concatenate(logs) if logs else np.zeros(0)
+    if values.size == 0:
+        return MIN_DECADES
+    depth = -float(np.quantile(values, 0.25))
+    return int(np.clip(math.ceil(depth), MIN_DECADES, MAX_DECADES))
+
+
+def _map_norm(decades: int) -> LogNorm:
+    return LogNorm(vmin=10.0 ** (-decades), vmax=1.0, clip=True)
+
+
+def _draw_snapshot(
+    ax: Axes, flight: FlightData, snap: MapSnapshot, number: int, decades: int
+) -> Any:
+    cmap = colormaps[MAP_CMAP].with_extremes(bad=colormaps[MAP_CMAP](0.0),
+                                             under=colormaps[MAP_CMAP](0.0))
+    rel = np.ma.masked_less_equal(relative_map(snap.p), 0.0)
+    image = ax.imshow(rel, origin="lower", extent=snap.extent, cmap=cmap,
+                      norm=_map_norm(decades), interpolation="nearest", zorder=1)
     _set_arena(ax, flight)
     t, x, y = _path_xy(flight)
     upto = t <= snap.t_s + 1e-9
@@ -282,7 +339,8 @@ def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]
     ax.set_xlim(0.0, max(flight.last_t_s, 1e-6))
     ax.set_xlabel("mission time t (s)")
     ax.set_ylabel("gas reading (sensor units)")
-    ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8,
+              frameon=False)
 
 
 def _draw_text(ax: Axes, flight: FlightData) -> None:
@@ -299,15 +357,27 @@ def _draw_text(ax: Axes, flight: FlightData) -> None:
             linespacing=1.35)
 
 
+def _section(cfg: dict[str, Any], key: str) -> dict[str, Any]:
+    value = cfg.get(key)
+    return value if isinstance(value, dict) else {}
+
+
 def _title(flight: FlightData) -> str:
     cfg = flight.config
-    scenario = cfg.get("scenario", {}) if isinstance(cfg.get("scenario"), dict) else {}
-    planner = cfg.get("planner", {}) if isinstance(cfg.get("planner"), dict) else {}
+    truth = flight.scenario or {}
+    summary = flight.summary or {}
+    scenario = _section(cfg, "scenario")
+    planner = _section(cfg, "planner")
     parts = [flight.path.name]
-    if scenario:
-        parts.append(f"scenario {scenario.get('name', '?')}, seed {scenario.get('seed', '?')}")
-    if planner:
-        parts.append(f"planner {planner.get('name', '?')}")
+    name = truth.get("name", scenario.get("name"))
+    if name is not None:
+        parts.append(f"scenario {name}, seed {truth.get('seed', scenario.get('seed', '?'))}")
+    wind = summary.get("wind", truth.get("wind_kind"))
+    if wind is not None:
+        parts.append(f"wind {wind}")
+    planner_name = summary.get("planner", planner.get("name"))
+    if planner_name is not None:
+        parts.append(f"planner {planner_name}")
     return "  ·  ".join(parts)
 
 
@@ -323,9 +393,10 @@ def build_flight_figure(flight: FlightData) -> Figure:
 
     _draw_overview(ax_overview, flight)
     chosen = snapshot_indices(flight)
+    decades = colour_decades([flight.maps[i] for i in chosen])
     image = None
     for number, (ax, idx) in enumerate(zip(snap_axes, chosen, strict=False), start=1):
-        image = _draw_snapshot(ax, flight, flight.maps[idx], number)
+        image = _draw_snapshot(ax, flight, flight.maps[idx], number, decades)
     for ax in snap_axes[len(chosen):]:
         _set_arena(ax, flight)
         ax.text(0.5, 0.5, "no map snapshot", transform=ax.transAxes, ha="center", color="0.4")
@@ -339,8 +410,8 @@ def build_flight_figure(flight: FlightData) -> Figure:
         else:
             ax.tick_params(labelleft=False)
     if image is not None:
-        cbar = fig.colorbar(image, ax=snap_axes, shrink=0.8, pad=0.01)
-        cbar.set_label("LMLS p / max p (per panel)")
+        cbar = fig.colorbar(image, ax=snap_axes, shrink=0.8, pad=0.01, extend="min")
+        cbar.set_label("LMLS p / max p per panel (log scale)")
     _draw_readings(ax_readings, flight, [flight.maps[i].t_s for i in chosen])
     _draw_text(ax_text, flight)
     title = _title(flight)

@@ -85,6 +85,7 @@ class FlightData:
     events: list[dict[str, Any]] = field(default_factory=list)
     summary: dict[str, Any] | None = None
     last_t_s: float = 0.0
+    scenario: dict[str, Any] | None = None  # the simulator's truth, beside ``config``
 
     @property
     def cut_short(self) -> bool:
@@ -93,13 +94,16 @@ class FlightData:
 
     @property
     def source_m(self) -> tuple[float, float] | None:
-        """The true source when the scenario knew it (summary ``source``)."""
-        if self.summary is None:
-            return None
-        src = self.summary.get("source")
-        if not isinstance(src, dict) or src.get("x") is None or src.get("y") is None:
-            return None
-        return float(src["x"]), float(src["y"])
+        """The true source when the scenario knew it.
+
+        From the summary's ``source``, else (a log cut short) from the ``scenario``
+        record the simulator writes beside ``config``; a field flight knows neither.
+        """
+        for holder in (self.summary, self.scenario):
+            src = holder.get("source") if isinstance(holder, dict) else None
+            if isinstance(src, dict) and _is_number(src.get("x")) and _is_number(src.get("y")):
+                return float(src["x"]), float(src["y"])
+        return None
 
     @property
     def final_estimate_m(self) -> tuple[float, float] | None:
@@ -134,6 +138,10 @@ class FlightData:
         if self.maps:
             return self.maps[0].t_s, self.maps[-1].t_s
         return 0.0, self.last_t_s
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _number(record: dict[str, Any], key: str, where: str) -> float:
@@ -199,6 +207,7 @@ def load_flight(path: str | Path) -> FlightData:
     if not isinstance(config, dict):
         raise LogFormatError(f"{where0}: 'config' record needs an object 'config'")
     bounds = _arena_bounds(config, where0)
+    scenario = records[0].get("scenario")
     estimator = config.get("estimator", {})
     threshold_raw = estimator.get("threshold") if isinstance(estimator, dict) else None
     threshold = float(threshold_raw) if isinstance(threshold_raw, int | float) else None
@@ -288,4 +297,5 @@ def load_flight(path: str | Path) -> FlightData:
         events=events,
         summary=summary,
         last_t_s=last_t_s,
+        scenario=scenario if isinstance(scenario, dict) else None,
     )

@@ -7,6 +7,7 @@ the real logs come from the batch simulator when it is installed.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,8 @@ import pytest
 
 from companion.config import Config, default_config_path, load_config
 from companion.flight_log import FlightLogWriter
+from companion.report.flight_report import build_flight_figure
+from companion.report.log_data import FlightData, load_flight
 
 
 def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0) -> Path:
@@ -111,14 +114,11 @@ def simulate_log(path: Path, scenario: str = "exp1", seed: int = 1) -> Path:
 
 @pytest.fixture(scope="session")
 def real_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    try:
-        import companion.commands.simulate  # noqa: F401
-    except ImportError:
-        pytest.skip("the batch simulator (companion simulate) is not in the tree yet")
+    """experiment 1, seed 1, from `companion simulate` run in-process."""
     return simulate_log(tmp_path_factory.mktemp("sim") / "exp1_seed1.jsonl")
 
 
-@pytest.fixture(params=["synthetic", "real"])
+@pytest.fixture(scope="session", params=["synthetic", "real"])
 def flight_log(request: pytest.FixtureRequest) -> Path:
     """Each picture test runs on the synthetic log and on a real simulated one."""
     name = "synthetic_log" if request.param == "synthetic" else "real_log"
@@ -145,11 +145,38 @@ def corrupt_middle(source: Path, dest: Path) -> tuple[Path, int]:
     return dest, middle + 1
 
 
-@pytest.fixture
-def truncated_log(flight_log: Path, tmp_path: Path) -> Path:
-    return cut_mid_line(flight_log, tmp_path / "cut.jsonl")
+@pytest.fixture(scope="session")
+def truncated_log(flight_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return cut_mid_line(flight_log, tmp_path_factory.mktemp("cut") / "cut.jsonl")
 
 
-@pytest.fixture
-def corrupt_log(flight_log: Path, tmp_path: Path) -> tuple[Path, int]:
-    return corrupt_middle(flight_log, tmp_path / "corrupt.jsonl")
+@pytest.fixture(scope="session")
+def corrupt_log(flight_log: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int]:
+    return corrupt_middle(flight_log, tmp_path_factory.mktemp("corrupt") / "corrupt.jsonl")
+
+
+@dataclass(frozen=True)
+class Rendered:
+    """One flight picture drawn once per session: the PNG and every text on it."""
+
+    flight: FlightData
+    png: Path
+    texts: list[str]
+
+
+def _render(log_path: Path, out: Path) -> Rendered:
+    flight = load_flight(log_path)
+    fig = build_flight_figure(flight)
+    fig.savefig(out, format="png")
+    texts = [t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    return Rendered(flight, out, texts)
+
+
+@pytest.fixture(scope="session")
+def rendered(flight_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Rendered:
+    return _render(flight_log, tmp_path_factory.mktemp("png") / "flight.png")
+
+
+@pytest.fixture(scope="session")
+def rendered_cut(truncated_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Rendered:
+    return _render(truncated_log, tmp_path_factory.mktemp("png") / "cut.png")

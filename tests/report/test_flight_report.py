@@ -1,8 +1,13 @@
-"""The flight picture: rendered from real and synthetic logs, checked as an image."""
+"""The flight picture: rendered from real and synthetic logs, checked as an image.
+
+``rendered`` / ``rendered_cut`` (conftest) draw each log once per session and keep the
+PNG and every text on the figure.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -10,11 +15,11 @@ from matplotlib.image import imread
 
 from companion.report.flight_report import (
     CUT_SHORT_NOTE,
-    build_flight_figure,
+    colour_decades,
     render_flight_report,
     snapshot_indices,
 )
-from companion.report.log_data import load_flight
+from companion.report.log_data import MapSnapshot, load_flight
 
 MIN_PIXEL_STD = 0.05  # a blank or single-colour image has ~0
 
@@ -27,18 +32,17 @@ def assert_png_is_a_picture(path: Path, min_size: tuple[int, int] = (1200, 800))
     assert float(image[..., :3].std()) > MIN_PIXEL_STD
 
 
-def figure_texts(flight_log: Path) -> list[str]:
-    fig = build_flight_figure(load_flight(flight_log))
-    return [t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))]
+def test_report_png_renders_the_flight(rendered: Any) -> None:
+    assert_png_is_a_picture(rendered.png)
 
 
-def test_report_png_renders_the_flight(flight_log: Path, tmp_path: Path) -> None:
-    out = render_flight_report(load_flight(flight_log), tmp_path / "sub" / "flight.png")
-    assert_png_is_a_picture(out)
+def test_render_flight_report_creates_the_folder(synthetic_log: Path, tmp_path: Path) -> None:
+    out = render_flight_report(load_flight(synthetic_log), tmp_path / "a" / "b" / "f.png")
+    assert out.exists() and out.stat().st_size > 20_000
 
 
-def test_six_snapshots_spread_over_survey_and_seek(flight_log: Path) -> None:
-    flight = load_flight(flight_log)
+def test_six_snapshots_spread_over_survey_and_seek(rendered: Any) -> None:
+    flight = rendered.flight
     chosen = snapshot_indices(flight)
     t0, t1 = flight.search_window_s()
     times = np.array([flight.maps[i].t_s for i in chosen])
@@ -47,23 +51,38 @@ def test_six_snapshots_spread_over_survey_and_seek(flight_log: Path) -> None:
     assert t0 <= times[0] and times[-1] <= t1
     if len(flight.maps) >= 12:  # with enough snapshots they cover the whole search
         assert times[-1] - times[0] >= 0.6 * (t1 - t0)
+    titles = [t for t in rendered.texts if t.startswith("(6)  t = ")]
+    assert titles == [f"(6)  t = {times[-1]:.1f} s  {flight.phase_at(times[-1:])[0].lower()}"]
 
 
-def test_a_complete_log_does_not_claim_to_be_cut_short(flight_log: Path) -> None:
-    assert not any(CUT_SHORT_NOTE in text for text in figure_texts(flight_log))
+def test_a_complete_log_does_not_claim_to_be_cut_short(rendered: Any) -> None:
+    assert not any(CUT_SHORT_NOTE in text for text in rendered.texts)
 
 
-def test_a_log_cut_short_renders_and_says_so(truncated_log: Path, tmp_path: Path) -> None:
-    flight = load_flight(truncated_log)
-    out = render_flight_report(flight, tmp_path / "cut.png")
-    assert_png_is_a_picture(out)
-    assert any(CUT_SHORT_NOTE in text for text in figure_texts(truncated_log))
+def test_a_log_cut_short_renders_and_says_so(rendered_cut: Any) -> None:
+    assert rendered_cut.flight.cut_short
+    assert_png_is_a_picture(rendered_cut.png)
+    assert any(CUT_SHORT_NOTE in text for text in rendered_cut.texts)
 
 
-def test_the_text_block_shows_the_summary_error(flight_log: Path) -> None:
-    flight = load_flight(flight_log)
-    assert flight.summary is not None
-    error = flight.summary.get("error_m")
-    if error is None:
+def test_the_text_block_shows_the_summary_error_and_battery(rendered: Any) -> None:
+    summary = rendered.flight.summary
+    assert summary is not None
+    block = "\n".join(rendered.texts)
+    if summary.get("error_m") is None:
         pytest.skip("this scenario did not know its source")
-    assert any(f"{error:.3f} m" in text for text in figure_texts(flight_log))
+    assert f"{summary['error_m']:.3f} m" in block
+    assert f"{100 * summary['battery_left']:.0f} %" in block
+
+
+def _snap(p: np.ndarray) -> MapSnapshot:
+    return MapSnapshot(t_s=0.0, p=p, origin_x_m=0.0, origin_y_m=0.0, cell_x_m=0.1, cell_y_m=0.1)
+
+
+def test_colour_scale_reaches_deeper_for_a_sharper_posterior() -> None:
+    x = np.linspace(-1.0, 1.0, 20)
+    r2 = x[:, None] ** 2 + x[None, :] ** 2
+    smooth = _snap(np.exp(-r2 / 0.5))
+    sharp = _snap(np.exp(-r2 / 0.01))
+    assert colour_decades([smooth]) < colour_decades([sharp])
+    assert colour_decades([smooth]) >= 2 and colour_decades([sharp]) <= 12

@@ -5,23 +5,26 @@ from __future__ import annotations
 import base64
 import re
 from pathlib import Path
+from typing import Any
 
+import pytest
 from matplotlib.image import imread
 
 from companion.report.flight_report import CUT_SHORT_NOTE
 from companion.report.html_report import write_html_report
-from companion.report.log_data import load_flight
 
 
 def embedded_pngs(page: str) -> list[bytes]:
     return [base64.b64decode(m) for m in re.findall(r'src="data:image/png;base64,([^"]+)"', page)]
 
 
-def test_html_page_embeds_the_picture_and_fetches_nothing(
-    flight_log: Path, tmp_path: Path
-) -> None:
-    out = write_html_report(load_flight(flight_log), tmp_path / "page" / "flight.html")
-    page = out.read_text(encoding="utf-8")
+@pytest.fixture(scope="module")
+def page(rendered: Any, tmp_path_factory: pytest.TempPathFactory) -> str:
+    out = tmp_path_factory.mktemp("html") / "deep" / "flight.html"
+    return write_html_report(rendered.flight, out).read_text(encoding="utf-8")
+
+
+def test_html_page_embeds_the_picture_and_fetches_nothing(page: str, tmp_path: Path) -> None:
     pngs = embedded_pngs(page)
     assert len(pngs) == 1
     (tmp_path / "embedded.png").write_bytes(pngs[0])
@@ -31,14 +34,15 @@ def test_html_page_embeds_the_picture_and_fetches_nothing(
     assert "<script" not in page
 
 
-def test_html_page_tabulates_the_summary(flight_log: Path, tmp_path: Path) -> None:
-    flight = load_flight(flight_log)
-    page = write_html_report(flight, tmp_path / "flight.html").read_text(encoding="utf-8")
-    assert flight.summary is not None
-    assert f"<td>{flight.summary['status']}</td>" in page
-    assert "<th>waypoints</th>" in page
+def test_html_page_tabulates_the_summary(page: str, rendered: Any) -> None:
+    summary = rendered.flight.summary
+    assert f"<tr><th>status</th><td>{summary['status']}</td></tr>" in page
+    assert f"<tr><th>waypoints</th><td>{summary['waypoints']}</td></tr>" in page
 
 
-def test_html_page_of_a_cut_log_warns(truncated_log: Path, tmp_path: Path) -> None:
-    page = write_html_report(load_flight(truncated_log), tmp_path / "cut.html").read_text()
-    assert CUT_SHORT_NOTE in page
+def test_html_page_of_a_cut_log_warns(rendered_cut: Any, tmp_path: Path) -> None:
+    png = rendered_cut.png.read_bytes()
+    out = write_html_report(rendered_cut.flight, tmp_path / "cut.html", png)
+    text = out.read_text(encoding="utf-8")
+    assert CUT_SHORT_NOTE in text
+    assert embedded_pngs(text) == [png]

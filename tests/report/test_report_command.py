@@ -17,7 +17,7 @@ def test_report_writes_png_beside_the_log_by_default(synthetic_log: Path, tmp_pa
     assert imread(tmp_path / "flight.png").shape[1] >= 1200
 
 
-def test_report_writes_png_and_html_where_asked(real_log: Path, tmp_path: Path) -> None:
+def test_report_of_a_simulated_flight_writes_png_and_html(real_log: Path, tmp_path: Path) -> None:
     png, page = tmp_path / "a" / "r.png", tmp_path / "b" / "r.html"
     assert main(["report", str(real_log), "--out", str(png), "--html", str(page)]) == 0
     assert png.stat().st_size > 20_000
@@ -35,9 +35,15 @@ def test_a_corrupt_log_exits_2_naming_the_line_without_a_traceback(
     assert not (tmp_path / "x.png").exists()
 
 
-def test_a_truncated_log_still_renders(truncated_log: Path, tmp_path: Path) -> None:
+def test_a_simulated_log_cut_short_still_renders(real_log: Path, tmp_path: Path) -> None:
+    text = real_log.read_text(encoding="utf-8")
+    cut = tmp_path / "cut.jsonl"
+    end = len(text) // 3
+    while text[end - 1] == "\n":
+        end += 1
+    cut.write_text(text[:end], encoding="utf-8")  # mid-line, no summary
     out = tmp_path / "cut.png"
-    assert main(["report", str(truncated_log), "--out", str(out)]) == 0
+    assert main(["report", str(cut), "--out", str(out)]) == 0
     assert out.stat().st_size > 20_000
 
 

@@ -51,12 +51,21 @@ def _world(
     return PlumeWorld(cfg, scenario)
 
 
-@pytest.mark.parametrize("direction_deg", [0.0, 30.0])
-def test_steady_point_source_matches_the_analytic_2d_solution(direction_deg: float) -> None:
+@pytest.mark.parametrize(
+    ("direction_deg", "source"),
+    [
+        (0.0, (0.6, 1.2)),  # source between two grid values across the wind
+        (0.0, (0.625, 1.225)),  # source on a grid value: the sharper, harder case
+        (30.0, (0.6, 1.2)),  # both axes shift
+        (30.0, (0.61, 1.237)),
+    ],
+)
+def test_steady_point_source_matches_the_analytic_2d_solution(
+    direction_deg: float, source: tuple[float, float]
+) -> None:
     # The mission's own grid and physics (cell 0.05 m, dt 0.1 s, D = 1e-3 m^2/s,
     # U = 0.05 m/s): psi = Q/(2 pi D) exp(U s / 2D) K0(U r / 2D), s along the wind.
     q, d, u = 1.0, 1e-3, 0.05
-    source = (0.6, 1.2)
     world = _world(
         {
             "release_rate": q,
@@ -193,3 +202,30 @@ def test_noisy_readings_are_never_negative_and_scatter_by_the_configured_std() -
     assert clean.min() >= 0.0
     # clipped N(0, s^2): mean s/sqrt(2 pi)
     assert clean.mean() == pytest.approx(0.05 / math.sqrt(2 * math.pi), rel=0.1)
+
+
+def test_3d_steady_source_over_a_reflecting_ground_matches_the_image_solution() -> None:
+    # eq. 5 with u_set = W_dep = 0 is a reflecting ground: the steady 3-D solution is the
+    # point source plus its image below the ground,
+    #   psi = sum over z' = +-z_s of Q / (4 pi D r') exp(-U (r' - s) / 2D)
+    # (a coarse grid and a larger D keep this test fast; the scheme is the mission's)
+    q, d, u, cell, z_s = 1.0, 4e-3, 0.05, 0.1, 0.7
+    grid = GridSpec.covering((0.0, 2.5, 0.0, 1.2), cell, 0.2, height_m=2.0)
+    plume = PlumeGrid(grid, diffusivity_m2ps=d, diffusivity_z_m2ps=d)
+    sx, sy, dt = 0.3, 0.6, 0.1
+    for _ in range(800):
+        plume.step(dt, u, 0.0)
+        plume.add_mass(sx + 0.5 * u * dt, sy, q * dt, z_s)
+    xs, ys = plume.value_positions()
+    zs = (np.arange(grid.n_z) + 0.5) * grid.cell_z_m
+    z, y, x = np.meshgrid(zs, ys - sy, xs - sx, indexing="ij")
+    exact = np.zeros_like(x)
+    for z_src in (z_s, -z_s):
+        r = np.sqrt(x**2 + y**2 + (z - z_src) ** 2)
+        exact += q / (4 * math.pi * d * np.maximum(r, 1e-12)) * np.exp(-u * (r - x) / (2 * d))
+    r_real = np.sqrt(x**2 + y**2 + (z - z_s) ** 2)
+    inside = (xs[None, None, :] >= 0.0) & (xs[None, None, :] <= 2.5)
+    inside = inside & (ys[None, :, None] >= 0.0) & (ys[None, :, None] <= 1.2)
+    region = (r_real > 2 * cell) & (x < 1.6) & (z < 1.5) & inside
+    err = np.linalg.norm(plume.psi[region] - exact[region]) / np.linalg.norm(exact[region])
+    assert err < 0.05

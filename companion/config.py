@@ -78,6 +78,11 @@ class VehicleConfig(_Model):
     waypoint_timeout_s: float = Field(60.0, gt=0.0, description="give up on a waypoint after")
     setpoint_rate_hz: float = Field(10.0, gt=0.0, le=50.0)
     command_retries: int = Field(3, ge=0, le=20)
+    command_retry_interval_s: float = Field(
+        1.0, ge=0.0, description="wall time between retries of a refused command"
+    )
+    altitude_tolerance_m: float = Field(0.08, gt=0.0, description="takeoff done within this")
+    land_timeout_s: float = Field(60.0, gt=0.0, description="give up waiting for the ground")
 
 
 class BatteryConfig(_Model):
@@ -190,6 +195,12 @@ class FailsafeConfig(_Model):
     heartbeat_resume_timeout_s: float = Field(15.0, gt=0.0, description="land if not back by")
     sensor_timeout_s: float = Field(10.0, gt=0.0, description="gas stale this long: finish")
     resume_after_pilot: bool = False
+    pilot_resume_timeout_s: float = Field(
+        30.0, gt=0.0, description="wall time to wait for the pilot to hand back (HOLD)"
+    )
+    mode_grace_s: float = Field(
+        3.0, gt=0.0, description="wall time for OFFBOARD to show in the heartbeat after start"
+    )
     on_signal: Literal["hold", "land"] = "land"
     finish_action: Literal["land", "hold"] = "land"
 

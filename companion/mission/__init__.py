@@ -1,0 +1,1 @@
+"""The asyncio mission: runner (phases), failsafes, the mission clock, loop-lag probe."""

@@ -1,0 +1,112 @@
+"""Companion-side failsafe checks: pure, synchronous, clocked by the caller.
+
+Each check turns a stream of observations into edges the mission runner acts on:
+``ENTERED`` (the condition went bad), ``CLEARED`` (it recovered) and ``EXPIRED`` (it has
+been bad for its timeout). The runner decides what each edge does (pause, resume,
+finish, land) and logs it as a ``failsafe`` record; nothing here touches the vehicle.
+
+What is timed on which clock:
+
+- link loss on the wall clock: with no telemetry the autopilot's time is unknown;
+- everything else (sensor staleness, the geofence hold) on mission time, so the
+  behaviour is the same at any speed factor of the stand-in.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from companion.config import ArenaConfig
+
+
+class Edge(enum.Enum):
+    ENTERED = "entered"
+    CLEARED = "cleared"
+    EXPIRED = "expired"
+
+
+class Watch:
+    """A condition that can go bad and recover, with an optional timeout while bad."""
+
+    def __init__(self, name: str, timeout_s: float = math.inf) -> None:
+        self.name = name
+        self.timeout_s = timeout_s
+        self.bad_since_s: float | None = None
+        self._expired = False
+
+    @property
+    def bad(self) -> bool:
+        return self.bad_since_s is not None
+
+    def bad_for_s(self, now_s: float) -> float:
+        return 0.0 if self.bad_since_s is None else now_s - self.bad_since_s
+
+    def update(self, bad: bool, now_s: float) -> Edge | None:
+        """Feed the condition now; returns the edge that happened, if any."""
+        if bad and self.bad_since_s is None:
+            self.bad_since_s = now_s
+            self._expired = False
+            return Edge.EXPIRED if self.timeout_s <= 0.0 else Edge.ENTERED
+        if not bad and self.bad_since_s is not None:
+            self.bad_since_s = None
+            self._expired = False
+            return Edge.CLEARED
+        if bad and not self._expired and self.bad_for_s(now_s) >= self.timeout_s:
+            self._expired = True
+            return Edge.EXPIRED
+        return None
+
+    def reset(self) -> None:
+        self.bad_since_s = None
+        self._expired = False
+
+
+@dataclass(frozen=True, slots=True)
+class Geofence:
+    """The arena as a fence: waypoints are clamped inside ``margin_m`` of its edge; the
+    vehicle is *outside* once it is more than ``tolerance_m`` beyond the edge."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    margin_m: float
+    tolerance_m: float
+
+    @classmethod
+    def from_config(cls, arena: ArenaConfig, tolerance_m: float) -> Geofence:
+        margin = min(
+            arena.geofence_margin_m,
+            (arena.x_max_m - arena.x_min_m) / 2.0,
+            (arena.y_max_m - arena.y_min_m) / 2.0,
+        )
+        return cls(arena.x_min_m, arena.x_max_m, arena.y_min_m, arena.y_max_m, margin, tolerance_m)
+
+    def clamp(self, x_m: float, y_m: float) -> tuple[float, float]:
+        """The nearest point at least ``margin_m`` inside the arena."""
+        x = min(max(x_m, self.x_min_m + self.margin_m), self.x_max_m - self.margin_m)
+        y = min(max(y_m, self.y_min_m + self.margin_m), self.y_max_m - self.margin_m)
+        return x, y
+
+    def distance_outside_m(self, x_m: float, y_m: float) -> float:
+        """How far (m) the point is outside the arena (0 inside)."""
+        dx = max(self.x_min_m - x_m, 0.0, x_m - self.x_max_m)
+        dy = max(self.y_min_m - y_m, 0.0, y_m - self.y_max_m)
+        return math.hypot(dx, dy)
+
+    def outside(self, x_m: float, y_m: float) -> bool:
+        """Beyond the fence plus tolerance (a non-finite position counts as outside)."""
+        if not (math.isfinite(x_m) and math.isfinite(y_m)):
+            return True
+        return self.distance_outside_m(x_m, y_m) > self.tolerance_m
+
+
+def below_reserve(battery_remaining: float, reserve: float) -> bool:
+    """At or below the reserve; an unknown (NaN) charge is not treated as low.
+
+    "At" counts: autopilots report whole percent, and a battery that reads exactly the
+    reserve has no margin left.
+    """
+    return math.isfinite(battery_remaining) and battery_remaining <= reserve

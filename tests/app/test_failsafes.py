@@ -1,0 +1,63 @@
+"""Failsafe building blocks: edges of a watched condition, the fence, the carrot."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from companion.config import ArenaConfig
+from companion.mission.carrot import step_towards
+from companion.mission.failsafes import Edge, Geofence, Watch, below_reserve
+
+
+def test_watch_reports_entered_expired_once_and_cleared() -> None:
+    watch = Watch("sensor", timeout_s=10.0)
+    edges = [watch.update(bad, t) for t, bad in
+             [(0, False), (1, True), (5, True), (11, True), (12, True), (13, False), (14, False)]]
+    assert edges == [None, Edge.ENTERED, None, Edge.EXPIRED, None, Edge.CLEARED, None]
+
+
+def test_watch_can_go_bad_again_after_clearing_and_expires_anew() -> None:
+    watch = Watch("link", timeout_s=2.0)
+    assert watch.update(True, 0.0) is Edge.ENTERED
+    assert watch.update(True, 2.5) is Edge.EXPIRED
+    assert watch.update(False, 3.0) is Edge.CLEARED
+    assert watch.update(True, 4.0) is Edge.ENTERED
+    assert watch.bad_for_s(5.0) == pytest.approx(1.0)
+    assert watch.update(True, 6.5) is Edge.EXPIRED
+
+
+def fence(margin_m: float = 0.05, tolerance_m: float = 0.3) -> Geofence:
+    arena = ArenaConfig(geofence_margin_m=margin_m)
+    return Geofence.from_config(arena, tolerance_m)
+
+
+def test_waypoints_are_clamped_inside_the_margin() -> None:
+    f = fence(0.05)
+    assert f.clamp(-1.0, 3.0) == pytest.approx((0.05, 1.95))
+    assert f.clamp(1.2, 0.7) == (1.2, 0.7)
+
+
+def test_outside_only_beyond_the_tolerance() -> None:
+    f = fence(tolerance_m=0.3)
+    assert not f.outside(2.2, 1.0)  # 0.2 m beyond the edge
+    assert f.outside(2.4, 1.0)
+    assert f.outside(-0.25, -0.25)  # corner: 0.35 m away diagonally
+    assert f.outside(math.nan, 1.0)
+    assert f.distance_outside_m(1.0, 1.0) == 0.0
+
+
+def test_battery_reserve_treats_unknown_charge_as_not_low() -> None:
+    assert below_reserve(0.10, 0.15)
+    assert below_reserve(0.15, 0.15)
+    assert not below_reserve(0.5, 0.15)
+    assert not below_reserve(math.nan, 0.15)
+
+
+def test_the_carrot_moves_at_most_one_step_per_axis_and_stops_on_target() -> None:
+    assert step_towards((0.0, 0.0), (1.0, -0.01), 0.1) == pytest.approx((0.1, -0.01))
+    p = (0.0, 0.0)
+    for _ in range(20):
+        p = step_towards(p, (0.5, 0.3), 0.1)
+    assert p == (0.5, 0.3)

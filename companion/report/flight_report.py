@@ -109,7 +109,12 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
         rows.append(("last record", _fmt(flight.last_t_s, ".1f", " s")))
         rows.append(("waypoints", str(int(flight.waypoint_k.size))))
     else:
-        rows.append(("status", str(s.get("status", "—"))))
+        status = str(s.get("status", "—"))
+        if s.get("stop_reason"):
+            status += f" ({s['stop_reason']})"
+        rows.append(("status", status))
+        if isinstance(s.get("success"), bool):
+            rows.append(("success", "yes (error ≤ 0.10 m)" if s["success"] else "no"))
         rows.append(("error", _fmt(s.get("error_m"), ".3f", " m")))
         rows.append(("mission time", _fmt(s.get("time_s"), ".1f", " s")))
         rows.append(("waypoints", _fmt(s.get("waypoints"), "d")))
@@ -118,7 +123,9 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
         percent = 100.0 * battery if isinstance(battery, int | float) else None
         rows.append(("battery left", _fmt(percent, ".0f", " %")))
         rows.append(("utility", _fmt(s.get("utility"), ".3f")))
-        rows.append(("localized at", _fmt(s.get("time_to_localize_s"), ".1f", " s")))
+        if "time_to_localize_s" in s:
+            ttl = s["time_to_localize_s"]
+            rows.append(("localized at", "never" if ttl is None else _fmt(ttl, ".1f", " s")))
         if "loop_lag_p99_ms" in s:
             rows.append(("loop lag p99", _fmt(s.get("loop_lag_p99_ms"), ".1f", " ms")))
     est = flight.final_estimate_m
@@ -327,7 +334,7 @@ def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]
         handles.append(Line2D([], [], marker="^", ms=5, ls="none", mfc=OKABE_ITO["vermillion"],
                               mec="black", mew=0.4, label=f"detection ({int(det.sum())})"))
     else:
-        ax.text(0.5, 0.5, "no samples in the log", transform=ax.transAxes, ha="center")
+        ax.text(0.5, 0.75, "no samples in the log", transform=ax.transAxes, ha="center")
     if flight.threshold is not None:
         ax.axhline(flight.threshold, color=OKABE_ITO["blue"], ls="--", lw=1.2, zorder=1)
         handles.append(Line2D([], [], color=OKABE_ITO["blue"], ls="--", lw=1.2,
@@ -336,7 +343,7 @@ def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]
         ax.axvline(ts, color="0.35", ls=":", lw=1.0, zorder=1)
         ax.text(ts, 1.0, f"({number})", transform=ax.get_xaxis_transform(), ha="center",
                 va="bottom", fontsize=8, color="0.25")
-    ax.set_xlim(0.0, max(flight.last_t_s, 1e-6))
+    ax.set_xlim(0.0, max(flight.last_t_s, 1.0))
     ax.set_xlabel("mission time t (s)")
     ax.set_ylabel("gas reading (sensor units)")
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8,

@@ -36,7 +36,7 @@ def test_html_page_embeds_the_picture_and_fetches_nothing(page: str, tmp_path: P
 
 def test_html_page_tabulates_the_summary(page: str, rendered: Any) -> None:
     summary = rendered.flight.summary
-    assert f"<tr><th>status</th><td>{summary['status']}</td></tr>" in page
+    assert f"<tr><th>status</th><td>{summary['status']}" in page
     assert f"<tr><th>waypoints</th><td>{summary['waypoints']}</td></tr>" in page
 
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import os
 import secrets
+import shutil
 import socket
+import subprocess
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -123,3 +125,51 @@ def test_extend_timeout_is_sent_in_microseconds(path_listener: tuple[str, Listen
         notifier.extend_timeout(30.0)
     assert listener.receive() == ["EXTEND_TIMEOUT_USEC=30000000"]
     assert not listener.pending()
+
+
+def _unit() -> dict[str, list[str]]:
+    """config/companion.service as key -> values (systemd allows repeated keys)."""
+    path = Path(__file__).resolve().parent.parent / "config" / "companion.service"
+    keys: dict[str, list[str]] = {}
+    for line in path.read_text().splitlines():
+        line = line.strip()
+        if line and not line.startswith(("#", "[")) and "=" in line:
+            key, value = line.split("=", 1)
+            keys.setdefault(key, []).append(value)
+    return keys
+
+
+def test_unit_is_a_notify_service_with_watchdog_restart_and_its_own_user() -> None:
+    unit = _unit()
+    assert unit["Type"] == ["notify"]
+    assert float(unit["WatchdogSec"][0]) > 0
+    assert unit["Restart"] == ["on-failure"]
+    assert unit["User"] == ["plume"]
+    assert unit["StateDirectory"] == ["plume-seeker"]
+    exec_start = unit["ExecStart"][0].split()
+    assert exec_start[1:] == [
+        "fly", "--config", "/etc/plume-seeker/mission.toml",
+        "--log-dir", "/var/lib/plume-seeker/flights",
+    ]
+
+
+def test_unit_still_reaches_serial_ports_and_udp() -> None:
+    unit = _unit()
+    assert "dialout" in unit["SupplementaryGroups"][0].split()
+    allowed = {v.split()[0] for v in unit["DeviceAllow"]}
+    assert {"char-ttyUSB", "char-ttyACM", "char-ttyAMA"} <= allowed
+    assert unit.get("PrivateDevices", ["no"]) == ["no"]
+    families = unit["RestrictAddressFamilies"][0].split()
+    assert {"AF_INET", "AF_INET6", "AF_UNIX"} <= set(families)
+    assert "localhost" in unit["IPAddressAllow"][0].split()
+
+
+@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze absent")
+def test_unit_exposure_is_at_most_2_5_offline() -> None:
+    path = Path(__file__).resolve().parent.parent / "config" / "companion.service"
+    result = subprocess.run(
+        ["systemd-analyze", "security", "--offline=yes", "--threshold=25", str(path)],
+        capture_output=True, text=True, timeout=30, check=False,
+    )
+    assert "Overall exposure level" in result.stdout
+    assert result.returncode == 0, result.stdout[-300:]

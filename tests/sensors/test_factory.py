@@ -53,3 +53,21 @@ def test_mavlink_without_a_system_is_a_config_error_naming_the_key() -> None:
         build_sensors(
             _cfg(gas="mavlink", wind="constant"), clock=lambda: 0.0, position=lambda: None
         )
+
+
+def test_one_field_for_the_serial_anemometer_is_a_config_error_naming_the_key() -> None:
+    cfg = Config().with_overrides(sensors={"wind": "serial", "serial_wind": {"fields": (0,)}})
+    with pytest.raises(ConfigError, match=r"sensors\.serial_wind\.fields"):
+        build_sensors(cfg, clock=lambda: 0.0, position=lambda: None, world=FlatWorld())
+
+
+def test_the_field_example_config_builds_mavlink_gas_and_serial_wind() -> None:
+    from companion.config import default_config_path, load_config
+    from companion.sensors.mavlink import MavlinkGasSensor
+    from companion.sensors.serial import SerialWindSensor
+
+    cfg = load_config(default_config_path().parent / "field.toml")
+    assert cfg.vehicle.connection_url.startswith("serial://")
+    gas, wind = build_sensors(cfg, clock=lambda: 0.0, position=lambda: None, system=object())
+    assert isinstance(gas, MavlinkGasSensor)
+    assert isinstance(wind, SerialWindSensor)

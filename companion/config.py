@@ -210,7 +210,9 @@ class PlumeConfig(_Model):
 
     psi is in reading units (a reading of 1.0 = the steady centre-line value 1 m downwind
     of the source in a 0.05 m/s wind with the defaults below); in 2-D it is a density per
-    m^2 of the flight plane, so release_rate is in reading units * m^2 / s.
+    m^2 of the flight plane, so release_rate is in reading units * m^2 / s. In 3-D psi is
+    per m^3 (release_rate in reading units * m^3 / s): the same Q then reads 2-4x higher
+    in the arena (centre line falls as 1/distance, not 1/sqrt(distance)).
     """
 
     dimensions: Literal[2, 3] = 2

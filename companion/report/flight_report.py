@@ -147,7 +147,7 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
         towards_deg = math.degrees(math.atan2(v, u)) % 360.0
         rows.append(("mean wind", f"{math.hypot(u, v):.3f} m/s to {towards_deg:.0f}°"))
     if flight.failsafes:
-        kinds = sorted({str(f.get("kind", f.get("reason", "?"))) for f in flight.failsafes})
+        kinds = sorted({str(f.get("name", f.get("kind", "?"))) for f in flight.failsafes})
         rows.append(("failsafes", f"{len(flight.failsafes)} ({', '.join(kinds)})"))
     return rows
 
@@ -339,6 +339,12 @@ def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]
         ax.axhline(flight.threshold, color=OKABE_ITO["blue"], ls="--", lw=1.2, zorder=1)
         handles.append(Line2D([], [], color=OKABE_ITO["blue"], ls="--", lw=1.2,
                               label=f"threshold {flight.threshold:g}"))
+    failsafe_t = [float(f["t"]) for f in flight.failsafes]
+    for ts in failsafe_t:
+        ax.axvline(ts, color=OKABE_ITO["vermillion"], ls="-.", lw=1.3, zorder=1)
+    if failsafe_t:
+        handles.append(Line2D([], [], color=OKABE_ITO["vermillion"], ls="-.", lw=1.3,
+                              label=f"failsafe ({len(failsafe_t)})"))
     for number, ts in enumerate(snapshot_times, start=1):
         ax.axvline(ts, color="0.35", ls=":", lw=1.0, zorder=1)
         ax.text(ts, 1.0, f"({number})", transform=ax.get_xaxis_transform(), ha="center",

@@ -6,6 +6,7 @@ PNG and every text on the figure.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,7 @@ from matplotlib.image import imread
 
 from companion.report.flight_report import (
     CUT_SHORT_NOTE,
+    build_flight_figure,
     colour_decades,
     render_flight_report,
     snapshot_indices,
@@ -86,3 +88,17 @@ def test_colour_scale_reaches_deeper_for_a_sharper_posterior() -> None:
     sharp = _snap(np.exp(-r2 / 0.01))
     assert colour_decades([smooth]) < colour_decades([sharp])
     assert colour_decades([smooth]) >= 2 and colour_decades([sharp]) <= 12
+
+
+def test_failsafes_are_marked_and_counted(synthetic_log: Path, tmp_path: Path) -> None:
+    lines = synthetic_log.read_text(encoding="utf-8").splitlines()
+    middle = len(lines) // 2
+    t = float(json.loads(lines[middle])["t"])
+    lines.insert(middle, f'{{"t": {t}, "type": "failsafe", "name": "geofence", '
+                         f'"action": "hold", "phase": "seek"}}')
+    log = tmp_path / "failsafe.jsonl"
+    log.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    fig = build_flight_figure(load_flight(log))
+    texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    assert any("1 (geofence)" in text for text in texts)
+    assert "failsafe (1)" in texts

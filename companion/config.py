@@ -143,12 +143,20 @@ class EstimatorConfig(_Model):
     sigma2_m2ps: float = Field(1e-3, gt=0.0, description="sigma_x^2 = sigma_y^2")
     mu: float = Field(0.95, gt=0.0, le=1.0, description="P(detect | detectable pollutant)")
     threshold: float = Field(0.5, description="reading above which a sample is a detection")
-    history_window_s: float = Field(60.0, gt=0.0, description="release times older than this drop")
+    history_window_s: float = Field(
+        300.0, gt=0.0, description="release times older than this drop"
+    )
     history_max_entries: int = Field(
         512, ge=1, le=100_000, description="at most this many release times kept (newest win)"
     )
     puff_cutoff: float = Field(
         1e-14, gt=0.0, lt=1e-3, description="mu*S below this counts as 0 (puff bounding boxes)"
+    )
+    thin_after_s: float = Field(
+        20.0, gt=0.0, description="releases older than this are thinned (merged in buckets)"
+    )
+    thin_factor: int = Field(
+        4, ge=1, le=64, description="at most this many old releases per bucket; 1: no thinning"
     )
     map_log_interval_s: float = Field(2.0, gt=0.0, description="map snapshot in the log every")
 

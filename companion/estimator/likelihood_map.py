@@ -22,8 +22,12 @@ Choices where the paper is silent (also in docs/benchmarks/lmls.md):
 * ``(x_j, y_j)`` in eq. 25 is the UAV's actual position, not its cell centre: snapping
   would move the observation by up to half a cell, more than the puff's spread for
   young puffs.
-* Release times are the past sample times inside ``history_window_s`` and at most the
-  newest ``history_max_entries`` of them; ``t_l = t_q`` is skipped (τ = 0).
+* Release times are the past sample times inside ``history_window_s`` (at most
+  ``history_max_entries`` entries kept); ``t_l = t_q`` is skipped (τ = 0). Releases older
+  than ``thin_after_s`` are thinned: up to ``thin_factor`` consecutive ones merge into one
+  entry at their mean time and mean ``W`` that counts ``w`` times in eqs. 23–24
+  (``release_history.py``). Merged puffs are old and wide, so they overlap almost
+  exactly; ``thin_factor = 1`` keeps every release and gives the exact map.
 * ``q`` in eq. 23 cancels in the normalisation of eq. 21, so it is not computed.
 * The map is held as ``log α`` (the product in eq. 24 underflows); a likelihood that is
   zero everywhere (nothing can explain the sample) leaves the map unchanged.
@@ -39,6 +43,7 @@ its boxes. Dropped factors change ``log γ`` by less than ``puff_cutoff`` each.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -46,6 +51,7 @@ from numpy.typing import NDArray
 
 from companion.config import EstimatorConfig
 from companion.estimator.credible_region import CredibleRegion, smallest_credible_region
+from companion.estimator.release_history import ReleaseHistory
 
 FloatArray = NDArray[np.float64]
 
@@ -71,41 +77,54 @@ def axis_log_gaussians(
     return -(d * d) / (2.0 * var_m2[:, None])
 
 
-def detection_likelihood(gx: FloatArray, gy: FloatArray, c: FloatArray) -> FloatArray:
-    """``Σ_l min(1, c_l g_y[l, y] g_x[l, x])`` on the grid: q·β of eq. 23, shape (n_y, n_x).
+def detection_likelihood(
+    gx: FloatArray, gy: FloatArray, c: FloatArray, w: FloatArray
+) -> FloatArray:
+    """``Σ_l w_l min(1, c_l g_y[l, y] g_x[l, x])`` on the grid: q·β of eq. 23, (n_y, n_x).
 
     ``gx`` (L, n_x) and ``gy`` (L, n_y) are the two Gaussian factors of eq. 25, ``c`` (L,)
-    its normalisation ``L_x L_y / (2π τ σ_x σ_y)``. Only releases with ``c_l > 1`` can reach
-    the clip at 1, so the rest is one matrix product.
+    its normalisation ``L_x L_y / (2π τ σ_x σ_y)``, ``w`` (L,) how many releases each entry
+    stands for (1 unless thinned). Only releases with ``c_l > 1`` can reach the clip at 1,
+    so the rest is one matrix product.
     """
     young = c > 1.0
     old = ~young
-    beta = (gy[old].T * c[old]) @ gx[old]
+    beta = (gy[old].T * (w[old] * c[old])) @ gx[old]
     if np.any(young):
         s = c[young, None, None] * gy[young, :, None] * gx[young, None, :]
         np.minimum(s, 1.0, out=s)  # eq. 25: S is a probability
-        beta += s.sum(axis=0)
+        beta += np.tensordot(w[young], s, axes=1)
     return np.asarray(beta, dtype=np.float64)
+
+
+def equal_weight_chunks(w: FloatArray, size: int) -> list[slice]:
+    """Consecutive runs of equal weight, each cut to at most ``size`` entries."""
+    edges = [0, *(np.flatnonzero(np.diff(w)) + 1).tolist(), int(w.shape[0])]
+    return [
+        slice(lo, min(lo + size, hi))
+        for a, hi in itertools.pairwise(edges)
+        for lo in range(a, hi, size)
+    ]
 
 
 def nondetection_log_likelihood(
     gx: FloatArray,
     gy: FloatArray,
     c: FloatArray,
+    w: FloatArray,
     boxes: NDArray[np.intp],
     mu: float,
     shape: tuple[int, int],
 ) -> FloatArray:
-    """``log γ = Σ_l log(1 − μ min(1, c_l g_y g_x))`` (eq. 24) on the grid, shape (n_y, n_x).
+    """``log γ = Σ_l w_l log(1 − μ min(1, c_l g_y g_x))`` (eq. 24) on the grid, (n_y, n_x).
 
     ``boxes[l] = (ix0, ix1, iy0, iy1)``: the cells outside release ``l``'s box have
-    ``μ S`` below the cut-off and contribute ``log 1 = 0``. Releases are taken in chunks of
-    consecutive ones; each chunk is dense on the union of its boxes.
+    ``μ S`` below the cut-off and contribute ``log 1 = 0``. Consecutive releases of equal
+    weight form chunks; each chunk is dense on the union of its boxes, multiplied out and
+    logged once: ``Σ_l w log(1 − μS_l) = w log Π_l (1 − μS_l)``.
     """
     log_gamma = np.zeros(shape)
-    n = c.shape[0]
-    for start in range(0, n, _CHUNK):
-        sl = slice(start, min(start + _CHUNK, n))
+    for sl in equal_weight_chunks(w, _CHUNK):
         b = boxes[sl]
         ix0, ix1 = int(b[:, 0].min()), int(b[:, 1].max())
         iy0, iy1 = int(b[:, 2].min()), int(b[:, 3].max())
@@ -115,59 +134,12 @@ def nondetection_log_likelihood(
         np.subtract(1.0, s, out=s)
         block = s.prod(axis=0)
         with np.errstate(divide="ignore"):  # μ = 1 and S = 1: γ = 0 exactly, log γ = −inf
-            log_gamma[iy0:iy1, ix0:ix1] += np.log(block)
+            logged = np.log(block)
+        weight = float(w[sl.start])
+        if weight != 1.0:
+            logged *= weight
+        log_gamma[iy0:iy1, ix0:ix1] += logged
     return log_gamma
-
-
-class _ReleaseHistory:
-    """Past sample times ``t_l`` and the running wind displacement ``W(t_l)`` (eq. 26).
-
-    Stored in flat arrays of twice the capacity; when the end is reached the live part
-    is copied to the front (amortised O(1)), and ``W`` is re-based so it never grows
-    with the flight. Memory: ``6 · capacity`` floats whatever the flight's length.
-    """
-
-    def __init__(self, capacity: int) -> None:
-        self.capacity = capacity
-        self._t = np.empty(2 * capacity)
-        self._w = np.empty((2, 2 * capacity))
-        self._lo = 0
-        self._hi = 0
-
-    def __len__(self) -> int:
-        return self._hi - self._lo
-
-    @property
-    def nbytes(self) -> int:
-        return int(self._t.nbytes + self._w.nbytes)
-
-    def append(self, t_s: float, wx_m: float, wy_m: float) -> None:
-        if self._hi == self._t.shape[0]:
-            n = self._hi - self._lo
-            self._t[:n] = self._t[self._lo : self._hi]
-            self._w[:, :n] = self._w[:, self._lo : self._hi]
-            self._lo, self._hi = 0, n
-        self._t[self._hi] = t_s
-        self._w[0, self._hi] = wx_m
-        self._w[1, self._hi] = wy_m
-        self._hi += 1
-        if self._hi - self._lo > self.capacity:
-            self._lo = self._hi - self.capacity
-
-    def drop_before(self, t_min_s: float) -> None:
-        """Forget release times earlier than ``t_min_s`` (they are sorted)."""
-        live = self._t[self._lo : self._hi]
-        self._lo += int(np.searchsorted(live, t_min_s, side="left"))
-
-    def shift(self, dwx_m: float, dwy_m: float) -> None:
-        """Subtract a constant from every stored W (the caller re-bases its own W too)."""
-        self._w[0, self._lo : self._hi] -= dwx_m
-        self._w[1, self._lo : self._hi] -= dwy_m
-
-    def view(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(t_l, W_x(t_l), W_y(t_l)) of the live releases, oldest first (views)."""
-        sl = slice(self._lo, self._hi)
-        return self._t[sl], self._w[0, sl], self._w[1, sl]
 
 
 def _finite(**values: float) -> None:
@@ -183,7 +155,17 @@ class LikelihoodMap:
     ``[row y, column x]`` and always sums to 1.
     """
 
-    def __init__(self, cfg: EstimatorConfig, bounds: tuple[float, float, float, float]) -> None:
+    def __init__(
+        self,
+        cfg: EstimatorConfig,
+        bounds: tuple[float, float, float, float],
+        *,
+        thin_span: float = 0.1,
+        thin_spread: float = 0.5,
+    ) -> None:
+        """``thin_span`` and ``thin_spread``: a thinned bucket spans at most ``thin_span ·
+        thin_after_s`` seconds and its members' wind displacements differ by at most
+        ``thin_spread`` times the width ``σ √thin_after_s`` of the youngest thinned puff."""
         x_min, x_max, y_min, y_max = (float(b) for b in bounds)
         _finite(x_min=x_min, x_max=x_max, y_min=y_min, y_max=y_max)
         if not (x_max > x_min and y_max > y_min):
@@ -198,7 +180,13 @@ class LikelihoodMap:
         self.centers_x: FloatArray = x_min + (np.arange(n_x, dtype=np.float64) + 0.5) * l_x
         self.centers_y: FloatArray = y_min + (np.arange(n_y, dtype=np.float64) + 0.5) * l_y
         self._sigma2 = cfg.sigma2_m2ps  # σ_x² = σ_y² (m²/s)
-        self._history = _ReleaseHistory(cfg.history_max_entries)
+        self._history = ReleaseHistory(
+            cfg.history_max_entries,
+            thin_after_s=cfg.thin_after_s,
+            thin_factor=cfg.thin_factor,
+            thin_span_s=thin_span * cfg.thin_after_s,
+            thin_spread_m=thin_spread * math.sqrt(cfg.sigma2_m2ps * cfg.thin_after_s),
+        )
         self._w_now = np.zeros(2)  # W(t_q): running Σ U dt (eq. 26), m
         self._last: tuple[float, float, float] | None = None  # (t, u, v) of the last sample
         self._log_p = np.full(self.shape, -math.log(n_x * n_y))
@@ -224,6 +212,11 @@ class LikelihoodMap:
         return len(self._history)
 
     @property
+    def history_releases(self) -> int:
+        """Release times the kept entries stand for (thinned buckets count their members)."""
+        return self._history.releases
+
+    @property
     def history_bytes(self) -> int:
         """Bytes held by the release history (fixed by ``history_max_entries``)."""
         return self._history.nbytes
@@ -246,7 +239,7 @@ class LikelihoodMap:
                 raise ValueError(f"time went backwards: {t_s} < {t_prev}")
             # eq. 26: W(t_q) = W(t_{q-1}) + U(t_{q-1}) (t_q − t_{q-1})
             self._w_now += (u_prev * (t_s - t_prev), v_prev * (t_s - t_prev))
-        self._history.drop_before(t_s - self.cfg.history_window_s)
+        self._history.advance(t_s, self.cfg.history_window_s)
         log_like = self._log_likelihood(t_s, x_m, y_m, bool(detection))
         if log_like is not None:
             self._apply(log_like)
@@ -262,11 +255,11 @@ class LikelihoodMap:
         self, t_s: float, x_m: float, y_m: float, detection: bool
     ) -> FloatArray | None:
         """log β (up to a constant) or log γ on the grid; None when no release counts."""
-        t_l, wx_l, wy_l = self._history.view()
+        t_l, wx_l, wy_l, w_l = self._history.view()
         tau = t_s - t_l
         keep = tau > 0.0  # skip t_l = t_q
         if not np.all(keep):
-            tau, wx_l, wy_l = tau[keep], wx_l[keep], wy_l[keep]
+            tau, wx_l, wy_l, w_l = tau[keep], wx_l[keep], wy_l[keep], w_l[keep]
         if tau.shape[0] == 0:
             return None if detection else np.zeros(self.shape)
         var = self._sigma2 * tau  # σ² τ (m²)
@@ -277,13 +270,18 @@ class LikelihoodMap:
         if detection:
             gx = np.exp(axis_log_gaussians(image_x, self.centers_x, var))
             gy = np.exp(axis_log_gaussians(image_y, self.centers_y, var))
-            beta = detection_likelihood(gx, gy, c)
+            beta = detection_likelihood(gx, gy, c, w_l)
             with np.errstate(divide="ignore"):
                 return np.log(beta)
-        return self._nondetection(image_x, image_y, var, c)
+        return self._nondetection(image_x, image_y, var, c, w_l)
 
     def _nondetection(
-        self, image_x: FloatArray, image_y: FloatArray, var: FloatArray, c: FloatArray
+        self,
+        image_x: FloatArray,
+        image_y: FloatArray,
+        var: FloatArray,
+        c: FloatArray,
+        w: FloatArray,
     ) -> FloatArray:
         mu = self.cfg.mu
         # μ c g ≥ cut-off  ⇔  |d| ≤ σ√τ · √(2 ln(μ c / cut-off)): the puff's bounding box
@@ -305,10 +303,11 @@ class LikelihoodMap:
         if not np.any(inside):
             return np.zeros(self.shape)
         boxes = boxes[inside]
-        ix, iy, v, cc = ix[inside], iy[inside], var[live][inside], c[live][inside]
+        ix, iy = ix[inside], iy[inside]
+        v, cc, ww = var[live][inside], c[live][inside], w[live][inside]
         gx = np.exp(axis_log_gaussians(ix, self.centers_x, v))
         gy = np.exp(axis_log_gaussians(iy, self.centers_y, v))
-        return nondetection_log_likelihood(gx, gy, cc, boxes, mu, self.shape)
+        return nondetection_log_likelihood(gx, gy, cc, ww, boxes, mu, self.shape)
 
     def _apply(self, log_like: FloatArray) -> None:
         """α ← α L / Σ α L in log space; an everywhere-zero L keeps the prior."""

@@ -65,9 +65,11 @@ def model_flight(
     pos = np.array([extent_m / 2, extent_m / 2])
     goal = rng.uniform(0.1 * extent_m, 0.9 * extent_m, 2)
     w_now = np.zeros(2)
-    releases: list[tuple[float, np.ndarray]] = []
+    rel_t = np.empty(n)  # release times and W there (eq. 26), the truth keeps them all
+    rel_w = np.empty((n, 2))
     out: list[Step] = []
     last: tuple[float, np.ndarray] | None = None
+    src = np.asarray(source, dtype=float)
     for k in range(n):
         t = k * dt
         step = goal - pos
@@ -78,15 +80,14 @@ def model_flight(
             pos = pos + step / dist * speed_mps * dt
         if last is not None:
             w_now = w_now + last[1] * (t - last[0])
-        log_miss = 0.0
-        for t_l, w_l in releases:
-            var = cfg.sigma2_m2ps * (t - t_l)
-            d = pos - np.array(source) - (w_now - w_l)
-            s = math.exp(-float(d @ d) / (2 * var)) * cfg.cell_m**2 / (2 * math.pi * var)
-            log_miss += math.log1p(-cfg.mu * min(1.0, s))
-        detection = bool(rng.random() < 1.0 - math.exp(log_miss))
+        var = cfg.sigma2_m2ps * (t - rel_t[:k])
+        d = pos - src - (w_now - rel_w[:k])
+        s = np.exp(-(d * d).sum(axis=1) / (2 * var)) * cfg.cell_m**2 / (2 * math.pi * var)
+        p_miss = float(np.prod(1.0 - cfg.mu * np.minimum(s, 1.0)))
+        detection = bool(rng.random() < 1.0 - p_miss)
         out.append((t, float(pos[0]), float(pos[1]), float(wind[0]), float(wind[1]), detection))
-        releases.append((t, w_now.copy()))
+        rel_t[k] = t
+        rel_w[k] = w_now
         last = (t, wind.copy())
         wind = mean + a * (wind - mean) + math.sqrt(1 - a * a) * wind_std_mps * rng.normal(size=2)
     return out

@@ -16,7 +16,7 @@ from tests.estimator.reference_lmls import ReferenceLMLS
 
 SMALL = (0.0, 0.8, 0.0, 0.6)  # 8 × 6 cells of 0.1 m: the reference stays fast
 QBALL = (0.0, 2.0, 0.0, 2.0)
-WHOLE_HISTORY = {"history_window_s": 1e9, "history_max_entries": 10_000}
+WHOLE_HISTORY = {"history_window_s": 1e9, "history_max_entries": 10_000, "thin_factor": 1}
 
 
 def _run(lmap: LikelihoodMap | ReferenceLMLS, flight: list) -> None:
@@ -52,7 +52,7 @@ def test_fast_map_equals_reference_in_strong_wind_where_puffs_leave_the_grid() -
 
 def test_windowed_fast_map_equals_windowed_reference() -> None:
     rng = np.random.default_rng(5)
-    cfg = EstimatorConfig(history_window_s=6.0)
+    cfg = EstimatorConfig(history_window_s=6.0, thin_factor=1)
     flight = random_flight(45, SMALL, rng)
     fast = LikelihoodMap(cfg, SMALL)
     ref = ReferenceLMLS(cfg, SMALL, window_s=6.0)
@@ -61,19 +61,22 @@ def test_windowed_fast_map_equals_windowed_reference() -> None:
     assert np.abs(fast.p - ref.p).max() <= 1e-9
 
 
-# Measured on model_flight, 400 samples (200 s) at 2 Hz in the Qball arena, source at
-# (0.5, 1.0), mean wind 0.05 m/s: seeds 0–7, the largest TV at any time of the flight
-# between the 60 s window and the whole history was 0.126 (seed 1, a transient), the
-# TV at the end of every flight below 1e-3. See docs/benchmarks/lmls.md for weaker wind.
-TV_BOUND_ANY_TIME = 0.15
-TV_BOUND_FINAL = 1e-3
+# Measured on model_flight, 800 samples (400 s) at 2 Hz in the Qball arena, source at
+# (0.5, 1.0), mean wind 0.02, 0.05 and 0.1 m/s, seeds 0–5: the largest total-variation
+# distance at any time of the flight between the qball.toml map (300 s window, releases
+# older than 20 s thinned 4:1) and the whole, unthinned history was 0.0070 (0.05 m/s).
+# A plain 60 s window without thinning reached 1.0 in 0.02 m/s wind (docs/benchmarks/lmls.md).
+TV_BOUND = 0.01
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_windowed_map_stays_within_stated_total_variation_of_whole_history(seed: int) -> None:
+@pytest.mark.parametrize("wind_mps", [0.02, 0.05, 0.1])
+@pytest.mark.parametrize("seed", [0, 2])
+def test_windowed_map_stays_within_stated_total_variation_of_whole_history(
+    seed: int, wind_mps: float
+) -> None:
     qball = load_config(default_config_path()).estimator
     rng = np.random.default_rng(seed)
-    flight = model_flight(400, 2.0, (0.5, 1.0), qball, rng)
+    flight = model_flight(800, 2.0, (0.5, 1.0), qball, rng, wind_mps=(wind_mps, 0.0))
     windowed = LikelihoodMap(qball, QBALL)
     whole = LikelihoodMap(qball.model_copy(update=WHOLE_HISTORY), QBALL)
     worst = 0.0
@@ -81,9 +84,9 @@ def test_windowed_map_stays_within_stated_total_variation_of_whole_history(seed:
         windowed.update(*step)
         whole.update(*step)
         worst = max(worst, 0.5 * float(np.abs(windowed.p - whole.p).sum()))
-    assert windowed.history_len <= 121  # the window did drop releases
-    assert worst <= TV_BOUND_ANY_TIME
-    assert 0.5 * float(np.abs(windowed.p - whole.p).sum()) <= TV_BOUND_FINAL
+    assert windowed.history_releases <= 601 + qball.thin_factor  # the window dropped some ...
+    assert windowed.history_len < 0.6 * windowed.history_releases  # ... and thinning merged
+    assert worst <= TV_BOUND
 
 
 @settings(max_examples=40, deadline=None)

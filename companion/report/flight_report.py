@@ -317,11 +317,14 @@ def _draw_snapshot(
 
 
 def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]) -> None:
+    min_label_s = 0.06 * max(flight.last_t_s, 1.0)  # shorter bands stay unlabelled
     for t0, t1, name in flight.phase_spans():
         if t1 > t0:
             ax.axvspan(t0, t1, color=phase_colour(name), alpha=0.14, lw=0, zorder=0)
-            ax.text((t0 + t1) / 2, 0.98, name.lower(), transform=ax.get_xaxis_transform(),
-                    ha="center", va="top", fontsize=8, color="0.25", clip_on=True)
+        if t1 - t0 >= min_label_s:
+            ax.annotate(name.lower(), (t0, 1.0), xycoords=("data", "axes fraction"),
+                        xytext=(3, -3), textcoords="offset points", ha="left", va="top",
+                        fontsize=8, color="0.25", annotation_clip=True)
     t = flight.sample_t_s
     handles: list[Any] = []
     if t.size:

@@ -63,7 +63,11 @@ def bench_step(cfg: Config, scenario: str, sim_s: float, repeat: int) -> dict[st
 
 def bench_build(cfg: Config, scenario: str, repeat: int) -> dict[str, object]:
     sc = make_scenario(cfg, scenario)
-    cpu, wall = _best(lambda: PlumeWorld(cfg, sc) and None, repeat)
+
+    def build() -> None:
+        PlumeWorld(cfg, sc)
+
+    cpu, wall = _best(build, repeat)
     return {
         "case": "build",
         "scenario": scenario,

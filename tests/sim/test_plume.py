@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from scipy.special import k0
 
-from companion.config import Config
+from companion.config import Config, WindConfig
 from sim.plume import GridSpec, PlumeGrid, ftcs_substeps
 from sim.scenarios import Scenario
+from sim.wind import WindSeries
 from sim.world import PlumeWorld
 
 
@@ -109,6 +110,30 @@ def test_puff_in_still_air_spreads_as_the_2d_heat_kernel_even_when_sub_stepped()
     exact = mass / (4 * math.pi * d * t) * np.exp(-r2 / (4 * d * t))
     assert plume.psi.min() >= 0.0
     assert np.linalg.norm(plume.psi[0] - exact) / np.linalg.norm(exact) < 0.05
+
+
+def test_a_puff_in_gusty_wind_drifts_with_the_integrated_wind_and_spreads_as_2dt() -> None:
+    # advection is exact: the puff's centre is at start + sum(u_k dt) and its shape is the
+    # heat kernel there, whatever the wind did on the way
+    d, mass, dt = 2e-3, 1.0, 0.1
+    wind = WindSeries(
+        "variant", 0.06, 20.0, WindConfig(), dt_s=dt, t0_s=0.0, rng=np.random.default_rng(2)
+    )
+    grid = GridSpec.covering((0.0, 5.0, 0.0, 5.0), 0.05, 0.5)  # the puff stays > 5 std inside
+    plume = PlumeGrid(grid, diffusivity_m2ps=d)
+    plume.add_mass(2.0, 2.0, mass)
+    cx, cy = 2.0, 2.0
+    for k in range(300):
+        u, v = wind.at_step(k)
+        plume.step(dt, u, v)
+        cx, cy = cx + u * dt, cy + v * dt
+    t = 30.0
+    xs, ys = plume.value_positions()
+    r2 = (xs[None, :] - cx) ** 2 + (ys[:, None] - cy) ** 2
+    exact = mass / (4 * math.pi * d * t) * np.exp(-r2 / (4 * d * t))
+    assert math.hypot(cx - 2.0, cy - 2.0) > 1.0  # it did travel
+    assert plume.total_mass() == pytest.approx(mass, rel=1e-6)
+    assert np.linalg.norm(plume.psi[0] - exact) / np.linalg.norm(exact) < 0.01
 
 
 @pytest.mark.parametrize("dimensions", [2, 3])

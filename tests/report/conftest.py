@@ -19,8 +19,14 @@ from companion.report.flight_report import build_flight_figure
 from companion.report.log_data import FlightData, load_flight
 
 
-def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0) -> Path:
-    """A plausible exp1-like flight: survey, seek towards (1.8, 1.8), finish."""
+def write_synthetic_log(
+    path: Path, *, with_summary: bool = True, seed: int = 0, flown: bool = False
+) -> Path:
+    """A plausible exp1-like flight: survey, seek towards (1.8, 1.8), finish.
+
+    ``flown`` makes it look like ``companion fly`` wrote it: connect, preflight and
+    take-off phases first, a failsafe and an event, land last, loop-lag fields.
+    """
     rng = np.random.default_rng(seed)
     cfg: Config = load_config(default_config_path())
     source = np.array([1.8, 1.8])
@@ -36,10 +42,18 @@ def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0)
     t = 0.0
     with FlightLogWriter(path, fsync_interval_s=60.0) as log:
         log.write("config", 0.0, config=cfg.model_dump(mode="json"))
-        log.write("phase", 0.0, phase="SURVEY")
+        if flown:
+            log.write("phase", 0.0, phase="connect")
+            log.write("event", 0.4, name="connected", autopilot="px4")
+            log.write("phase", 0.5, phase="preflight")
+            log.write("phase", 1.0, phase="takeoff")
+            t = 6.0
+        log.write("phase", t, phase="SURVEY")
         log_map = np.full((n_y, n_x), 1.0 / (n_x * n_y))
         pos = route[0].copy()
         for k, target in enumerate(route[1:], start=1):
+            if flown and k == 3:
+                log.write("failsafe", t, name="heartbeat_lost", action="resume", phase="survey")
             if k == n_survey:
                 log.write("phase", t, phase="seek")  # lower case on purpose
             log.write("waypoint", t, k=k, x=float(target[0]), y=float(target[1]))
@@ -74,6 +88,9 @@ def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0)
             )
             log.write("estimate", t, x=float(pos[0]) + 0.02, y=float(pos[1]) + 0.01)
         log.write("phase", t, phase="FINISH")
+        if flown:
+            t += 4.0
+            log.write("phase", t, phase="land")
         if with_summary:
             log.write(
                 "summary",
@@ -91,8 +108,14 @@ def write_synthetic_log(path: Path, *, with_summary: bool = True, seed: int = 0)
                 utility=1.2,
                 source={"x": float(source[0]), "y": float(source[1])},
                 time_to_localize_s=t - 3.0,
+                **({"loop_lag_p50_ms": 0.8, "loop_lag_p99_ms": 4.2} if flown else {}),
             )
     return path
+
+
+@pytest.fixture(scope="session")
+def flown_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_synthetic_log(tmp_path_factory.mktemp("flown") / "flown.jsonl", flown=True)
 
 
 @pytest.fixture(scope="session")

@@ -102,3 +102,15 @@ def test_failsafes_are_marked_and_counted(synthetic_log: Path, tmp_path: Path) -
     texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
     assert any("1 (geofence)" in text for text in texts)
     assert "failsafe (1)" in texts
+
+
+def test_a_flown_log_shows_every_phase_and_the_loop_lag(flown_log: Path, tmp_path: Path) -> None:
+    flight = load_flight(flown_log)
+    assert [name for _, name in flight.phases] == [
+        "CONNECT", "PREFLIGHT", "TAKEOFF", "SURVEY", "SEEK", "FINISH", "LAND"]
+    fig = build_flight_figure(flight)
+    texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    block = "\n".join(texts)
+    assert "4.2 ms" in block and "heartbeat_lost" in block
+    fig.savefig(tmp_path / "flown.png")
+    assert_png_is_a_picture(tmp_path / "flown.png")

@@ -174,7 +174,10 @@ class PlannerConfig(_Model):
     t0: float = Field(1.0, gt=0.0, description="initial temperature T0")
     delta_t: float = Field(0.03, ge=0.0, description="cooling step per waypoint (eq. 8)")
     t_min: float = Field(1e-3, gt=0.0, description="T never drops below this")
-    isa_pull: float = Field(0.5, ge=0.0, le=1.0, description="ISA's weight towards best reading")
+    isa_pull: float = Field(0.5, ge=0.0, le=5.0, description="ISA's weight towards best reading")
+    upwind_pull: float = Field(
+        0.0, ge=0.0, le=5.0, description="isa-lmls: weight upwind after a leg with detections"
+    )
     tabu_length: int = Field(4, ge=1)
     tabu_cone_deg: float = Field(
         30.0, gt=0.0, lt=180.0, description="TS: a heading this close to a tabu one is tabu"
@@ -183,6 +186,15 @@ class PlannerConfig(_Model):
         0.0, ge=0.0, description="feed the LMLS at most this often (the highest reading of the gap)"
     )
     stop_reading: float = Field(math.inf, gt=0.0, description="stop on a reading this high")
+    refine_reading: float = Field(
+        math.inf, gt=0.0, description="isa-lmls: a reading this high starts the crossing passes"
+    )
+    refine_half_m: float = Field(0.22, gt=0.0, description="half length of a crossing pass")
+    refine_min_passes: int = Field(2, ge=1, le=100)
+    refine_max_passes: int = Field(6, ge=1, le=100)
+    refine_settle_m: float = Field(
+        0.02, ge=0.0, description="stop once a pass moved the estimate less than this"
+    )
     survey: tuple[tuple[float, float], ...] = Field(
         ((1.0, 0.3), (1.7, 0.3), (1.7, 1.7), (0.3, 1.7), (0.3, 0.3)),
         description="deterministic survey waypoints P0 -> P1, arena frame (m)",
@@ -293,6 +305,58 @@ class LoggingConfig(_Model):
     fsync_interval_s: float = Field(1.0, gt=0.0)
 
 
+class SitlConfig(_Model):
+    """The SITL stand-in autopilot (sim/sitl, `companion sitl`): link, timing, vehicle, faults.
+
+    Stream rates are per wall-clock second (like a link's bandwidth); the world feed, PX4's
+    timers and the dynamics run on simulated time (``speed_factor`` x wall time).
+    """
+
+    host: str = Field("127.0.0.1", description="address the stand-in binds and sends to")
+    port: int = Field(14580, ge=0, le=65535, description="local UDP port (serves udpout://)")
+    client_port: int = Field(14540, ge=1, le=65535, description="client's udpin:// port")
+    gcs_port: int = Field(14550, ge=0, le=65535, description="ground station port, 0 = off")
+    speed_factor: float = Field(1.0, gt=0.0, le=20.0, description="simulated s per wall s")
+    seed: int | None = Field(None, ge=0, description="None: the scenario's seed")
+    faults: str = Field("", description='fault spec, e.g. "loss=10,cut=30:5" (docs/readme/sitl.md)')
+    positioning: Literal["vision", "gps"] = Field(
+        "vision", description="indoor local positioning (VISION_POSITION) or a simulated GPS"
+    )
+    global_origin: bool = Field(
+        True, description="EKF origin set: GPS health bit, valid global position (health_all_ok)"
+    )
+    home_lat_deg: float = Field(47.3977427, ge=-90.0, le=90.0, description="NED origin")
+    home_lon_deg: float = Field(8.5455953, ge=-180.0, le=180.0)
+    home_alt_m: float = Field(488.0, description="NED origin altitude AMSL")
+    vertical_speed_mps: float | None = Field(
+        None, gt=0.0, le=5.0, description="climb/sink limit; None: vehicle.max_speed_mps"
+    )
+    response_time_s: float = Field(0.3, gt=0.0, le=5.0, description="first-order velocity lag")
+    position_gain_per_s: float = Field(1.5, gt=0.0, le=20.0, description="P loop on position")
+    position_noise_m: float = Field(0.003, ge=0.0, le=1.0, description="std of reported position")
+    tracking_jitter_mps: float = Field(
+        0.01, ge=0.0, le=1.0, description="std of an OU velocity disturbance (path variation)"
+    )
+    jitter_tau_s: float = Field(2.0, gt=0.0, description="correlation time of that disturbance")
+    failsafe_sink_mps: float = Field(
+        0.0, ge=0.0, le=2.0, description="sink rate in the POSCTL offboard-loss fallback"
+    )
+    offboard_loss_min_wall_s: float = Field(
+        0.3, ge=0.0, description="setpoint gaps shorter than this in wall time never failsafe"
+    )
+    disarm_land_s: float = Field(2.0, ge=0.0, description="COM_DISARM_LAND, 0 = off")
+    disarm_preflight_s: float = Field(10.0, ge=0.0, description="COM_DISARM_PRFLT, 0 = off")
+    gas_rate_hz: float = Field(4.0, gt=0.0, le=50.0, description="per simulated second")
+    wind_rate_hz: float = Field(2.0, gt=0.0, le=50.0, description="per simulated second")
+    telemetry_rate_scale: float = Field(
+        1.0, gt=0.0, le=2.0, description="multiplies every stream rate (PX4-like at 1)"
+    )
+    battery_cells: int = Field(3, ge=1, le=12)
+    battery_capacity_mah: float = Field(2500.0, gt=0.0)
+    battery_low_fraction: float = Field(0.15, ge=0.0, lt=1.0, description="BAT_LOW_THR")
+    battery_critical_fraction: float = Field(0.07, ge=0.0, lt=1.0, description="BAT_CRIT_THR")
+
+
 class Config(_Model):
     """The resolved mission: everything the app, the simulator and the stand-in read."""
 
@@ -306,6 +370,7 @@ class Config(_Model):
     world: WorldConfig = WorldConfig()
     scenario: ScenarioConfig = ScenarioConfig()
     logging: LoggingConfig = LoggingConfig()
+    sitl: SitlConfig = SitlConfig()
 
     def with_overrides(self, **sections: dict[str, Any]) -> Config:
         """A copy with some keys of some sections replaced, validated again."""

@@ -1,0 +1,510 @@
+"""``SitlAutopilot``: the PX4-like stand-in, tying link, protocol, commander, dynamics,
+battery, telemetry, world feed and faults together on one asyncio loop.
+
+Which clock runs what:
+
+* **simulated time** (``speed_factor`` K x wall): the dynamics and battery, PX4's timers
+  (COM_OF_LOSS_T, COM_DISARM_LAND, COM_DISARM_PRFLT), the world (gas, wind) and its feed
+  rates, the fault schedule, and every timestamp on the wire;
+* **wall time**: the telemetry stream rates (HEARTBEAT stays 1 Hz, inside MAVSDK's 3 s
+  heartbeat timeout at any K), link latency, and the floor under the offboard-loss timer.
+
+State changes (arm, disarm, mode, landed state, failsafe) send a HEARTBEAT and an
+EXTENDED_SYS_STATE at once, so a client sees them without waiting for the 1 Hz stream.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pymavlink.dialects.v20 import development as mavlink
+
+from companion.config import Config
+from companion.frames import arena_to_ned, ned_to_arena
+from sim.sitl.battery import Battery
+from sim.sitl.clock import SimClock
+from sim.sitl.commander import Commander
+from sim.sitl.dynamics import DynamicsParams, QballDynamics
+from sim.sitl.faults import FaultState, Glitch, Window
+from sim.sitl.geo import GeoOrigin
+from sim.sitl.link import Address, UdpLink
+from sim.sitl.modes import Px4Mode
+from sim.sitl.options import SitlOptions
+from sim.sitl.params import ParamTable, px4_params
+from sim.sitl.protocol import MessageHandler
+from sim.sitl.telemetry import DEFAULT_RATES_HZ, MSG_NAMES, SensorSetup, TelemetryBuilder
+from sim.sitl.world_feed import WorldFeed, WorldModel
+
+log = logging.getLogger(__name__)
+
+_PHYSICS_STEP_S = 0.02  # simulated
+_MAX_LOOP_SLEEP_S = 0.02  # wall
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """A snapshot of the stand-in (true position; ``est_*`` is what it reports)."""
+
+    sim_time_s: float
+    mode: str
+    intended_mode: str
+    armed: bool
+    landed_state: str
+    failsafe: bool
+    north_m: float
+    east_m: float
+    down_m: float
+    est_north_m: float
+    est_east_m: float
+    est_down_m: float
+    x_m: float
+    y_m: float
+    yaw_deg: float
+    battery_remaining: float
+    battery_v: float
+    gas_reading: float
+
+
+class SitlAutopilot:
+    """The stand-in autopilot; ``await start()`` ... ``await stop()`` in the caller's loop."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        scenario: Any = None,
+        opts: SitlOptions | None = None,
+        world: WorldModel | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.opts = opts if opts is not None else SitlOptions.from_config(cfg)
+        self._scenario = scenario
+        self._world = world
+        self._task: asyncio.Task[None] | None = None
+        self._links: list[UdpLink] = []
+        self._streams: dict[int, dict[str, list[float]]] = {}
+        self._pool: ThreadPoolExecutor | None = None
+        self._started = False
+        self._last_key: tuple[Any, ...] = ()
+        self._sim_last_s = 0.0
+        self.statustexts: list[tuple[float, int, str]] = []
+        # Built by _setup() in start():
+        self.clock: SimClock
+        self.faults: FaultState
+        self.params: ParamTable
+        self.dyn: QballDynamics
+        self.battery: Battery
+        self.origin: GeoOrigin
+        self.commander: Commander
+        self.telemetry: TelemetryBuilder
+        self.feed: WorldFeed
+        self.airframe_xy_speed_mps: float
+        self._link_rng: np.random.Generator
+
+    # ---------------------------------------------------------------- public
+    @property
+    def client_url(self) -> str:
+        """What a MAVSDK client passes to add_any_connection."""
+        return f"udpin://{self.opts.host}:{self.opts.client_port}"
+
+    @property
+    def local_port(self) -> int:
+        """The port the stand-in bound (serves udpout:// clients)."""
+        if self._links and self._links[0].local_address is not None:
+            return self._links[0].local_address[1]
+        return self.opts.port
+
+    @property
+    def sim_time_s(self) -> float:
+        return self.clock.sim_s() if self._started else 0.0
+
+    @property
+    def scenario(self) -> Any:
+        return self._scenario
+
+    async def start(self) -> None:
+        """Build the world (off the loop), open the links, start flying."""
+        if self._started:
+            return
+        loop = asyncio.get_running_loop()
+        if self._scenario is None:
+            from sim.scenarios import make_scenario
+
+            self._scenario = make_scenario(self.cfg, self.cfg.scenario.name, self.cfg.scenario.seed)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sitl-world")
+        if self._world is None:
+            self._world = await loop.run_in_executor(self._pool, self._build_world)
+        self._setup()
+        handler = MessageHandler(self)
+        client = UdpLink("client", self._on_message_factory(handler), self.faults, self.clock,
+                         self._link_rng, (self.opts.host, self.opts.client_port))
+        await client.open(self.opts.host, self.opts.port)
+        self._links = [client]
+        if self.opts.gcs_port:
+            gcs = UdpLink("gcs", self._on_message_factory(handler), self.faults, self.clock,
+                          self._link_rng, (self.opts.host, self.opts.gcs_port))
+            try:
+                await gcs.open(self.opts.host, 0)
+                self._links.append(gcs)
+            except OSError as exc:
+                log.warning("sitl: ground-station link not opened: %s", exc)
+        for link in self._links:
+            self._streams[id(link)] = self._default_streams()
+        self._started = True
+        self._sim_last_s = self.clock.sim_s()
+        self._last_key = self._state_key()
+        self._send_state()
+        self._task = asyncio.create_task(self._run(), name="sitl-autopilot")
+        log.info("sitl: up on %s:%d, sending to %s:%d%s, speed x%g",
+                 self.opts.host, self.local_port, self.opts.host, self.opts.client_port,
+                 f" and :{self.opts.gcs_port}" if self.opts.gcs_port else "",
+                 self.opts.speed_factor)
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+        for link in self._links:
+            link.close()
+        self._links = []
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+        self._started = False
+
+    async def __aenter__(self) -> SitlAutopilot:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.stop()
+
+    def vehicle_state(self) -> VehicleState:
+        c, d = self.commander, self.dyn
+        x, y = ned_to_arena(self.cfg.arena, float(d.position[0]), float(d.position[1]))
+        return VehicleState(
+            sim_time_s=self.sim_time_s,
+            mode=c.mode.name,
+            intended_mode=c.intended_mode.name,
+            armed=c.armed,
+            landed_state=c.landed_state.name,
+            failsafe=c.failsafe,
+            north_m=float(d.position[0]),
+            east_m=float(d.position[1]),
+            down_m=float(d.position[2]),
+            est_north_m=float(d.estimate[0]),
+            est_east_m=float(d.estimate[1]),
+            est_down_m=float(d.estimate[2]),
+            x_m=x,
+            y_m=y,
+            yaw_deg=math.degrees(d.yaw_rad),
+            battery_remaining=self.battery.charge,
+            battery_v=self.battery.voltage_v,
+            gas_reading=self.feed.last_true_reading,
+        )
+
+    def inject(self, fault: str, **kw: Any) -> None:
+        """Apply a fault now (call on the stand-in's loop; SitlThread.inject does that).
+
+        ``cut`` (duration_s), ``loss`` (percent), ``latency`` (ms), ``battery_low``,
+        ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` (n, default 1),
+        ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` (duration_s, default
+        for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
+        default "POSCTL"), ``clear`` (end every live fault).
+        """
+        now = self.clock.sim_s()
+        f = self.faults
+        duration = float(kw.get("duration_s", math.inf))
+        if fault == "cut":
+            f.cut.append(Window(now, duration))
+        elif fault == "loss":
+            f.loss_percent = float(kw["percent"])
+        elif fault == "latency":
+            f.latency_ms = float(kw["ms"])
+        elif fault == "battery_low":
+            self.commander.force_low_battery()
+        elif fault == "drain":
+            f.drain = self.battery.drain_factor = float(kw["factor"])
+        elif fault in ("reject_offboard", "reject_arm"):
+            setattr(f, fault, getattr(f, fault) + int(kw.get("n", 1)))
+        elif fault in ("gas_nan", "gas_stuck", "gas_dropout", "wind_missing"):
+            getattr(f, fault).append(Window(now, duration))
+        elif fault == "glitch":
+            self.dyn.glitch(float(kw.get("north_m", 0.0)), float(kw.get("east_m", 0.0)))
+        elif fault == "pilot_takeover":
+            self.commander.pilot_takeover(Px4Mode[str(kw.get("mode", "POSCTL"))])
+        elif fault == "clear":
+            self.faults = FaultState()
+            for link in self._links:
+                link._faults = self.faults
+            self.commander.faults = self.faults
+            self.feed.faults = self.faults
+            self.battery.drain_factor = 1.0
+        else:
+            raise ValueError(f"unknown fault {fault!r}")
+        log.info("sitl: injected %s %s at t=%.2f s", fault, kw or "", now)
+        self._check_state_change()
+
+    # ---------------------------------------------------------------- Host (protocol.py)
+    def now(self) -> tuple[float, float]:
+        return self.clock.sim_s(), self.clock.wall_s()
+
+    def reply(self, link: UdpLink, msg: Any) -> None:
+        link.send(msg)
+
+    def broadcast(self, msg: Any) -> None:
+        for link in self._links:
+            link.send(msg)
+
+    def send_message_now(self, link: UdpLink, name: str) -> bool:
+        if not self.telemetry.can_build(name):
+            return False
+        link.send(self.telemetry.build(name))
+        return True
+
+    def set_message_interval(self, link: UdpLink, msg_id: int, interval_us: float) -> bool:
+        name = MSG_NAMES.get(msg_id)
+        if name is None or not self.telemetry.can_build(name):
+            return False
+        streams = self._streams.get(id(link))
+        if streams is None:
+            return False
+        if interval_us < 0:
+            streams.pop(name, None)
+        else:
+            if interval_us == 0:
+                hz = DEFAULT_RATES_HZ.get(name)
+                if hz is None:
+                    streams.pop(name, None)
+                    return True
+                interval_s = 1.0 / (hz * self._rate_scale(name))
+            else:
+                interval_s = max(interval_us / 1e6, 0.005)
+            due = streams[name][1] if name in streams else self.clock.wall_s()
+            streams[name] = [interval_s, min(due, self.clock.wall_s() + interval_s)]
+        return True
+
+    def command_ack(self, command: int, result: int, sysid: int, compid: int) -> Any:
+        return self.telemetry.command_ack(command, result, sysid, compid)
+
+    def param_value(self, name: str) -> Any:
+        param = self.params.by_name(name)
+        assert param is not None
+        return mavlink.MAVLink_param_value_message(
+            name.encode(), ParamTable.wire_value(param), param.param_type, len(self.params),
+            self.params.index_of(name),
+        )
+
+    def ping_reply(self, msg: Any) -> Any:
+        return mavlink.MAVLink_ping_message(msg.time_usec, msg.seq, msg.get_srcSystem(),
+                                            msg.get_srcComponent())
+
+    def timesync_reply(self, ts1: int) -> Any:
+        return mavlink.MAVLink_timesync_message(int(self.clock.sim_s() * 1e9), ts1)
+
+    # ---------------------------------------------------------------- setup
+    def _build_world(self) -> WorldModel:
+        from sim.world import build_world
+
+        world: WorldModel = build_world(self.cfg, self._scenario)
+        x, y = self._start_xy()
+        world.concentration(x, y, 0.0)  # spin the plume up before the clock starts
+        return world
+
+    def _start_xy(self) -> tuple[float, float]:
+        sc = self._scenario
+        x = getattr(sc, "start_x_m", None)
+        y = getattr(sc, "start_y_m", None)
+        if x is None or y is None:
+            return self.cfg.arena.start_x_m, self.cfg.arena.start_y_m
+        return float(x), float(y)
+
+    def _setup(self) -> None:
+        o, cfg = self.opts, self.cfg
+        seed = o.seed if o.seed is not None else int(getattr(self._scenario, "seed", 0) or 0)
+        root = np.random.default_rng(seed)
+        dyn_rng, self._link_rng, tel_rng = root.spawn(3)
+        self.clock = SimClock(o.speed_factor)
+        self.faults = FaultState.from_spec(o.faults)
+        self.airframe_xy_speed_mps = cfg.vehicle.max_speed_mps
+        z_speed = o.vertical_speed_mps or cfg.vehicle.max_speed_mps
+        self.params = px4_params(
+            takeoff_alt_m=cfg.arena.altitude_m,
+            xy_speed_mps=cfg.vehicle.max_speed_mps,
+            z_speed_mps=z_speed,
+            yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
+            offboard_loss_s=1.0,
+            disarm_land_s=o.disarm_land_s,
+            disarm_preflight_s=o.disarm_preflight_s,
+            battery_low=o.battery_low_fraction,
+            battery_critical=o.battery_critical_fraction,
+        )
+        north, east = arena_to_ned(cfg.arena, *self._start_xy())
+        home = (north, east, 0.0)
+        self.dyn = QballDynamics(
+            DynamicsParams(o.response_time_s, o.position_gain_per_s, o.position_noise_m,
+                           o.tracking_jitter_mps, o.jitter_tau_s),
+            dyn_rng, home, yaw_rad=math.radians(cfg.arena.x_axis_yaw_deg),
+        )
+        self.battery = Battery(cfg.battery.e_motor_per_s, cfg.battery.e_platform_per_s,
+                               o.battery_cells, o.battery_capacity_mah,
+                               drain_factor=self.faults.drain)
+        self.origin = GeoOrigin(o.home_lat_deg, o.home_lon_deg, o.home_alt_m)
+        self.commander = Commander(
+            self.params, self.dyn, self.battery, self.faults, home, self._announce,
+            failsafe_sink_mps=o.failsafe_sink_mps,
+            offboard_loss_min_wall_s=o.offboard_loss_min_wall_s,
+        )
+        self.telemetry = TelemetryBuilder(
+            self.commander, self.dyn, self.battery, self.clock, self.origin,
+            SensorSetup(o.positioning, o.global_origin), tel_rng,
+        )
+        assert self._world is not None
+        self.feed = WorldFeed(self._world, cfg.arena, cfg.sensors.mavlink, self.faults)
+
+    def _rate_scale(self, name: str) -> float:
+        return 1.0 if name == "HEARTBEAT" else self.opts.telemetry_rate_scale
+
+    def _default_streams(self) -> dict[str, list[float]]:
+        now = self.clock.wall_s()
+        return {name: [1.0 / (hz * self._rate_scale(name)), now]
+                for name, hz in DEFAULT_RATES_HZ.items()}
+
+    def _on_message_factory(self, handler: MessageHandler) -> Any:
+        def on_message(msg: Any, link: UdpLink, addr: Address) -> None:
+            handler.handle(msg, link, addr)
+            self._check_state_change()
+        return on_message
+
+    def _announce(self, severity: int, text: str) -> None:
+        t = self.clock.sim_s()
+        self.statustexts.append((t, severity, text))
+        del self.statustexts[:-200]
+        log.info("sitl: [%d] %s", severity, text)
+        if self._started:
+            self.broadcast(self.telemetry.statustext(severity, text))
+
+    # ---------------------------------------------------------------- state changes
+    def _state_key(self) -> tuple[Any, ...]:
+        c = self.commander
+        return (c.armed, c.mode, c.landed_state, c.failsafe)
+
+    def _check_state_change(self) -> None:
+        if not self._started:
+            return
+        key = self._state_key()
+        if key != self._last_key:
+            failsafe_changed = not self._last_key or key[3] != self._last_key[3]
+            self._last_key = key
+            self._send_state(with_status=failsafe_changed)
+
+    def _send_state(self, with_status: bool = False) -> None:
+        self.broadcast(self.telemetry.build("HEARTBEAT"))
+        self.broadcast(self.telemetry.build("EXTENDED_SYS_STATE"))
+        if with_status:
+            self.broadcast(self.telemetry.build("SYS_STATUS"))
+
+    # ---------------------------------------------------------------- loops
+    async def _run(self) -> None:
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(self._vehicle_loop(), name="sitl-vehicle")
+            tg.create_task(self._world_loop(), name="sitl-world")
+
+    async def _vehicle_loop(self) -> None:
+        while True:
+            try:
+                self._advance()
+                self._check_state_change()
+                next_wall = self._send_due_streams()
+            except Exception:  # never let one bad tick stop the autopilot
+                log.exception("sitl: vehicle tick failed")
+                next_wall = self.clock.wall_s() + _MAX_LOOP_SLEEP_S
+            delay = min(max(next_wall - self.clock.wall_s(), 0.001), _MAX_LOOP_SLEEP_S)
+            await asyncio.sleep(delay)
+
+    def _advance(self) -> None:
+        now_s = self.clock.sim_s()
+        wall_s = self.clock.wall_s()
+        dt = now_s - self._sim_last_s
+        if dt <= 0.0:
+            return
+        steps = max(1, math.ceil(dt / _PHYSICS_STEP_S))
+        h = dt / steps
+        c = self.commander
+        for i in range(steps):
+            t = self._sim_last_s + (i + 1) * h
+            for glitch in self.faults.due_glitches(t):
+                self._apply_glitch(glitch)
+            if self.faults.due_low_battery(t):
+                c.force_low_battery()
+            self.dyn.step(h, c.control_target(), c.limits, motors_on=c.armed)
+            self.battery.step(h, motors_on=c.armed)
+            c.update(t, wall_s)
+        self._sim_last_s = now_s
+
+    def _apply_glitch(self, glitch: Glitch) -> None:
+        self.dyn.glitch(glitch.north_m, glitch.east_m)
+        log.info("sitl: position glitch %+.2f N %+.2f E m", glitch.north_m, glitch.east_m)
+
+    def _send_due_streams(self) -> float:
+        now = self.clock.wall_s()
+        next_due = now + _MAX_LOOP_SLEEP_S
+        built: dict[str, Any] = {}
+        for link in self._links:
+            for name, entry in self._streams[id(link)].items():
+                interval, due = entry
+                if due <= now:
+                    msg = built.get(name)
+                    if msg is None:
+                        msg = built[name] = self.telemetry.build(name)
+                    link.send(msg)
+                    due += interval
+                    if due < now - 3 * interval:  # far behind (a stall): skip, do not burst
+                        due = now + interval
+                    entry[1] = due
+                next_due = min(next_due, entry[1])
+        return next_due
+
+    async def _world_loop(self) -> None:
+        loop = asyncio.get_running_loop()
+        gas_period = 1.0 / self.opts.gas_rate_hz
+        wind_period = 1.0 / self.opts.wind_rate_hz
+        next_gas = next_wind = self.clock.sim_s()
+        failures = 0
+        while True:
+            t = self.clock.sim_s()
+            n, e = float(self.dyn.position[0]), float(self.dyn.position[1])
+            try:
+                if t >= next_gas:
+                    reading = await loop.run_in_executor(self._pool, self.feed.sample_gas, n, e, t)
+                    msg = self.feed.gas_message(reading, t)
+                    if msg is not None:
+                        self.broadcast(msg)
+                    next_gas = max(next_gas + gas_period, t)
+                if t >= next_wind:
+                    wind = await loop.run_in_executor(
+                        self._pool, self.feed.sample_wind_ned, n, e, t
+                    )
+                    alt = self.origin.alt_m - float(self.dyn.position[2])
+                    msg = self.feed.wind_message(wind, alt, t)
+                    if msg is not None:
+                        self.broadcast(msg)
+                    next_wind = max(next_wind + wind_period, t)
+            except Exception:  # a world bug: keep flying, say it (rarely)
+                failures += 1
+                if failures in (1, 10, 100) or failures % 1000 == 0:
+                    log.exception("sitl: world sample failed (%d times)", failures)
+                next_gas = max(next_gas, t + gas_period)
+                next_wind = max(next_wind, t + wind_period)
+            wait_sim = min(next_gas, next_wind) - self.clock.sim_s()
+            await asyncio.sleep(max(self.clock.wall_delay_for(wait_sim), 0.001))
+
+

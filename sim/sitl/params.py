@@ -1,0 +1,135 @@
+"""The stand-in's parameter table and PX4's (non-extended) parameter protocol encoding.
+
+PX4 sends INT32 parameters "bytewise": the int32's bytes reinterpreted as the float
+``param_value`` (param_type 6); REAL32 parameters (type 9) travel as they are. A PARAM_SET is
+answered with PARAM_VALUE carrying the stored type and value; unknown names get no answer
+(MAVLINK.md §5). The autopilot reads its own behaviour (COM_OF_LOSS_T, COM_DISARM_LAND, ...)
+from this table, so a PARAM_SET changes what the stand-in does.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+MAV_PARAM_TYPE_INT32 = 6
+MAV_PARAM_TYPE_REAL32 = 9
+
+
+@dataclass
+class Param:
+    name: str
+    value: float | int
+    param_type: int
+    min_value: float = -math.inf
+    max_value: float = math.inf
+
+
+def int32_to_wire(value: int) -> float:
+    """INT32 parameter -> the float field, bytewise (PX4's encoding)."""
+    return float(struct.unpack("<f", struct.pack("<i", int(value)))[0])
+
+
+def wire_to_int32(value: float) -> int:
+    """The float field of an INT32 PARAM_SET -> int32, bytewise."""
+    return int(struct.unpack("<i", struct.pack("<f", value))[0])
+
+
+class ParamTable:
+    """Named PX4 parameters with fixed order (param_index) and types."""
+
+    def __init__(self, params: list[Param]) -> None:
+        self._params = list(params)
+        self._index = {p.name: i for i, p in enumerate(self._params)}
+
+    def __len__(self) -> int:
+        return len(self._params)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._index
+
+    def get(self, name: str) -> float:
+        return float(self._params[self._index[name]].value)
+
+    def index_of(self, name: str) -> int:
+        return self._index[name]
+
+    def by_index(self, index: int) -> Param | None:
+        if 0 <= index < len(self._params):
+            return self._params[index]
+        return None
+
+    def by_name(self, name: str) -> Param | None:
+        i = self._index.get(name)
+        return None if i is None else self._params[i]
+
+    def all(self) -> list[Param]:
+        return list(self._params)
+
+    def set_from_wire(self, name: str, wire_value: float) -> Param | None:
+        """Apply a PARAM_SET; returns the parameter (changed or not), None if unknown.
+
+        Values outside the parameter's range or not finite are refused: the stored value
+        stays and is what the PARAM_VALUE reply carries (the client then sees the refusal).
+        """
+        param = self.by_name(name)
+        if param is None:
+            return None
+        if param.param_type == MAV_PARAM_TYPE_INT32:
+            candidate: float | int = wire_to_int32(wire_value)
+        else:
+            candidate = float(wire_value)
+        if math.isfinite(candidate) and param.min_value <= candidate <= param.max_value:
+            param.value = candidate
+        return param
+
+    def set_value(self, name: str, value: float) -> None:
+        param = self._params[self._index[name]]
+        param.value = int(value) if param.param_type == MAV_PARAM_TYPE_INT32 else float(value)
+
+    @staticmethod
+    def wire_value(param: Param) -> float:
+        if param.param_type == MAV_PARAM_TYPE_INT32:
+            return int32_to_wire(int(param.value))
+        return float(param.value)
+
+
+def px4_params(
+    *,
+    takeoff_alt_m: float,
+    xy_speed_mps: float,
+    z_speed_mps: float,
+    yaw_rate_degps: float,
+    offboard_loss_s: float,
+    disarm_land_s: float,
+    disarm_preflight_s: float,
+    battery_low: float,
+    battery_critical: float,
+) -> ParamTable:
+    """The PX4 parameters the stand-in knows (names, types and meanings as in PX4)."""
+    real = MAV_PARAM_TYPE_REAL32
+    i32 = MAV_PARAM_TYPE_INT32
+    return ParamTable(
+        [
+            Param("BAT_CRIT_THR", battery_critical, real, 0.0, 1.0),
+            Param("BAT_LOW_THR", battery_low, real, 0.0, 1.0),
+            Param("COM_DISARM_LAND", disarm_land_s, real, -1.0, 20.0),
+            Param("COM_DISARM_PRFLT", disarm_preflight_s, real, -1.0, 20.0),
+            Param("COM_FAIL_ACT_T", 5.0, real, 0.0, 25.0),
+            Param("COM_OBL_RC_ACT", 0, i32, 0, 7),
+            Param("COM_OF_LOSS_T", offboard_loss_s, real, 0.0, 60.0),
+            Param("COM_RC_IN_MODE", 1, i32, 0, 4),
+            Param("MAV_SYS_ID", 1, i32, 1, 250),
+            Param("MIS_TAKEOFF_ALT", takeoff_alt_m, real, 0.0, 120.0),
+            Param("MPC_LAND_SPEED", z_speed_mps, real, 0.05, 5.0),
+            Param("MPC_XY_VEL_MAX", xy_speed_mps, real, 0.0, 20.0),
+            Param("MPC_YAWRAUTO_MAX", yaw_rate_degps, real, 0.0, 360.0),
+            Param("MPC_Z_VEL_MAX_DN", z_speed_mps, real, 0.05, 5.0),
+            Param("MPC_Z_VEL_MAX_UP", z_speed_mps, real, 0.05, 8.0),
+            Param("NAV_ACC_RAD", 0.05, real, 0.01, 200.0),
+            Param("NAV_DLL_ACT", 0, i32, 0, 6),
+            Param("RTL_RETURN_ALT", takeoff_alt_m, real, 0.0, 150.0),
+            Param("SYS_AUTOSTART", 10040, i32, 0, 9_999_999),
+        ]
+    )

@@ -1,0 +1,300 @@
+"""Incoming MAVLink: commands (MAVLINK.md §3), parameters (§5), offboard setpoints (§6),
+PING and TIMESYNC. Everything else is ignored; nothing here raises on odd input.
+
+ACKs go from component 1 to the sender (target_system / target_component = the sender's
+ids), on the link the command came in on. A retransmission (``confirmation`` > 0) of a
+command answered in the last few seconds gets the same answer again without being executed
+twice (MAVSDK resends after 0.5 s when an ACK is lost).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Protocol
+
+from sim.sitl.commander import (
+    FORCE_MAGIC,
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_DENIED,
+    MAV_RESULT_UNSUPPORTED,
+    Commander,
+)
+from sim.sitl.dynamics import Target
+from sim.sitl.geo import GeoOrigin
+from sim.sitl.link import Address, UdpLink
+from sim.sitl.modes import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Px4Mode
+from sim.sitl.params import ParamTable
+from sim.sitl.telemetry import MSG_NAMES
+
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_DO_REPOSITION = 192
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_GET_HOME_POSITION = 410
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_CMD_REQUEST_MESSAGE = 512
+MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
+
+MAV_FRAME_LOCAL_NED = 1
+MAV_FRAME_BODY_NED = 8
+MAV_FRAME_GLOBAL_INT = 5
+MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
+
+_MAX_SETPOINT_M = 1.0e4
+_MAX_SETPOINT_MPS = 20.0
+_RETRY_MEMORY_S = 3.0
+
+
+class Host(Protocol):
+    """What the handlers need from the autopilot."""
+
+    commander: Commander
+    params: ParamTable
+    origin: GeoOrigin
+    airframe_xy_speed_mps: float
+
+    def now(self) -> tuple[float, float]:
+        """(simulated s, wall s) since start."""
+        ...
+
+    def reply(self, link: UdpLink, msg: Any) -> None: ...
+
+    def broadcast(self, msg: Any) -> None: ...
+
+    def send_message_now(self, link: UdpLink, name: str) -> bool: ...
+
+    def set_message_interval(self, link: UdpLink, msg_id: int, interval_us: float) -> bool: ...
+
+    def command_ack(self, command: int, result: int, sysid: int, compid: int) -> Any: ...
+
+    def param_value(self, name: str) -> Any: ...
+
+    def ping_reply(self, msg: Any) -> Any: ...
+
+    def timesync_reply(self, ts1: int) -> Any: ...
+
+
+def _finite(*values: float) -> bool:
+    return all(isinstance(v, float | int) and math.isfinite(v) for v in values)
+
+
+def _for_us(msg: Any) -> bool:
+    return getattr(msg, "target_system", 0) in (0, 1) and getattr(msg, "target_component", 0) in (
+        0,
+        1,
+    )
+
+
+class MessageHandler:
+    """Dispatches each received message to the commander / parameter table / link."""
+
+    def __init__(self, host: Host) -> None:
+        self.host = host
+        self._answered: dict[tuple[int, int, int], tuple[int, float]] = {}
+        self._dispatch = {
+            "COMMAND_LONG": self._command,
+            "COMMAND_INT": self._command,
+            "PARAM_SET": self._param_set,
+            "PARAM_REQUEST_READ": self._param_read,
+            "PARAM_REQUEST_LIST": self._param_list,
+            "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
+            "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
+            "PING": self._ping,
+            "TIMESYNC": self._timesync,
+        }
+
+    def handle(self, msg: Any, link: UdpLink, addr: Address) -> None:
+        handler = self._dispatch.get(msg.get_type())
+        if handler is not None:
+            handler(msg, link)
+
+    # ---------------------------------------------------------------- commands
+    def _command(self, msg: Any, link: UdpLink) -> None:
+        if not _for_us(msg):
+            return
+        sysid, compid = msg.get_srcSystem(), msg.get_srcComponent()
+        key = (sysid, compid, int(msg.command))
+        now_wall = time.monotonic()
+        cached = self._answered.get(key)
+        retry = getattr(msg, "confirmation", 0) > 0
+        if retry and cached is not None and now_wall - cached[1] < _RETRY_MEMORY_S:
+            result = cached[0]
+        else:
+            result = self._execute(msg, link)
+        self._answered[key] = (result, now_wall)
+        self.host.reply(link, self.host.command_ack(int(msg.command), result, sysid, compid))
+
+    def _params(self, msg: Any) -> list[float]:
+        if msg.get_type() == "COMMAND_INT":
+            return [msg.param1, msg.param2, msg.param3, msg.param4,
+                    float(msg.x), float(msg.y), float(msg.z)]
+        return [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6,
+                msg.param7]
+
+    def _execute(self, msg: Any, link: UdpLink) -> int:
+        cmd = int(msg.command)
+        p = self._params(msg)
+        c = self.host.commander
+        now_s, wall_s = self.host.now()
+        if cmd == MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] == 1.0:
+                return c.request_arm(now_s)
+            if p[0] == 0.0:
+                return c.request_disarm(force=p[1] == FORCE_MAGIC)
+            return MAV_RESULT_DENIED
+        if cmd == MAV_CMD_DO_SET_MODE:
+            if not _finite(p[0], p[1], p[2]) or not int(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                return MAV_RESULT_DENIED
+            if not (0 <= p[1] < 256 and 0 <= p[2] < 256):
+                return MAV_RESULT_DENIED
+            mode = Px4Mode.from_main_sub(int(p[1]), int(p[2]))
+            if mode is None:
+                return MAV_RESULT_DENIED
+            return c.request_mode(mode, now_s, wall_s)
+        if cmd == MAV_CMD_NAV_TAKEOFF:
+            alt = p[6] if _finite(p[6]) and abs(p[6]) < 1e5 else None
+            return c.request_takeoff(alt, self.host.origin.alt_m)
+        if cmd == MAV_CMD_NAV_LAND:
+            return c.request_land()
+        if cmd == MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return c.request_rtl()
+        if cmd == MAV_CMD_DO_CHANGE_SPEED:
+            return self._change_speed(p[1])
+        if cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
+            if not _finite(p[0], p[1]):
+                return MAV_RESULT_DENIED
+            ok = self.host.set_message_interval(link, int(p[0]), p[1])
+            return MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED
+        if cmd in (MAV_CMD_REQUEST_MESSAGE, MAV_CMD_GET_HOME_POSITION,
+                   MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
+            if cmd == MAV_CMD_GET_HOME_POSITION:
+                name: str | None = "HOME_POSITION"
+            elif cmd == MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+                name = "AUTOPILOT_VERSION"
+            else:
+                name = MSG_NAMES.get(int(p[0])) if _finite(p[0]) and 0 <= p[0] < 1e6 else None
+            if name is None or not self.host.send_message_now(link, name):
+                return MAV_RESULT_UNSUPPORTED
+            return MAV_RESULT_ACCEPTED
+        return MAV_RESULT_UNSUPPORTED
+
+    def _change_speed(self, speed_mps: float) -> int:
+        airframe = self.host.airframe_xy_speed_mps
+        if not _finite(speed_mps):
+            return MAV_RESULT_DENIED
+        value = airframe if speed_mps <= 0.0 else min(speed_mps, airframe)
+        self.host.params.set_value("MPC_XY_VEL_MAX", value)
+        return MAV_RESULT_ACCEPTED
+
+    # ---------------------------------------------------------------- parameters
+    @staticmethod
+    def _param_name(raw: Any) -> str:
+        name = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
+        return name.split("\x00", 1)[0]
+
+    def _param_set(self, msg: Any, link: UdpLink) -> None:
+        if not _for_us(msg):
+            return
+        name = self._param_name(msg.param_id)
+        if self.host.params.set_from_wire(name, float(msg.param_value)) is not None:
+            self.host.broadcast(self.host.param_value(name))
+
+    def _param_read(self, msg: Any, link: UdpLink) -> None:
+        if not _for_us(msg):
+            return
+        if msg.param_index >= 0:
+            param = self.host.params.by_index(int(msg.param_index))
+        else:
+            param = self.host.params.by_name(self._param_name(msg.param_id))
+        if param is not None:
+            self.host.reply(link, self.host.param_value(param.name))
+
+    def _param_list(self, msg: Any, link: UdpLink) -> None:
+        if not _for_us(msg):
+            return
+        for param in self.host.params.all():
+            self.host.reply(link, self.host.param_value(param.name))
+
+    # ---------------------------------------------------------------- setpoints
+    def _setpoint_local(self, msg: Any, link: UdpLink) -> None:
+        if msg.target_system not in (0, 1):
+            return
+        target = local_target(msg, self.host.commander.dyn.yaw_rad)
+        if target is not None:
+            self.host.commander.on_setpoint(target, *self.host.now())
+
+    def _setpoint_global(self, msg: Any, link: UdpLink) -> None:
+        if msg.target_system not in (0, 1) or msg.coordinate_frame not in (
+            MAV_FRAME_GLOBAL_INT, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        ):
+            return
+        if msg.type_mask & 0b111:
+            return  # only full position setpoints
+        lat, lon, alt = msg.lat_int / 1e7, msg.lon_int / 1e7, float(msg.alt)
+        if not (_finite(alt) and abs(lat) <= 90 and abs(lon) <= 180):
+            return
+        if msg.coordinate_frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT:
+            alt += self.host.origin.alt_m - self.host.commander.home_ned[2]
+        n, e, d = self.host.origin.to_ned(lat, lon, alt)
+        if max(abs(n), abs(e), abs(d)) > _MAX_SETPOINT_M:
+            return
+        yaw = msg.yaw if not msg.type_mask & 0x400 and _finite(msg.yaw) else None
+        self.host.commander.on_setpoint(Target(position_ned=(n, e, d), yaw_rad=yaw),
+                                        *self.host.now())
+
+    # ---------------------------------------------------------------- link
+    def _ping(self, msg: Any, link: UdpLink) -> None:
+        if msg.target_system == 0 and msg.target_component == 0:
+            self.host.reply(link, self.host.ping_reply(msg))
+
+    def _timesync(self, msg: Any, link: UdpLink) -> None:
+        if msg.tc1 == 0:
+            self.host.reply(link, self.host.timesync_reply(int(msg.ts1)))
+
+
+def local_target(msg: Any, yaw_rad: float) -> Target | None:
+    """SET_POSITION_TARGET_LOCAL_NED -> Target; None when unusable (frame, NaN, out of range).
+
+    type_mask bits set = ignore: 0-2 position x/y/z, 3-5 velocity, 6-8 acceleration,
+    10 yaw, 11 yaw rate (MAVSDK's position setpoint is 2552 = use x, y, z, yaw).
+    """
+    mask = int(msg.type_mask)
+    frame = int(msg.coordinate_frame)
+    if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
+        return None
+    pos_vals = (msg.x, msg.y, msg.z)
+    vel_vals = (msg.vx, msg.vy, msg.vz)
+    pos_used = [not mask & (1 << i) for i in range(3)]
+    vel_used = [not mask & (1 << (3 + i)) for i in range(3)]
+    if not any(pos_used) and not any(vel_used):
+        return None
+    for used, value, limit in (
+        *((u, v, _MAX_SETPOINT_M) for u, v in zip(pos_used, pos_vals, strict=True)),
+        *((u, v, _MAX_SETPOINT_MPS) for u, v in zip(vel_used, vel_vals, strict=True)),
+    ):
+        if used and not (_finite(value) and abs(value) <= limit):
+            return None
+    position = None
+    if any(pos_used):
+        if frame != MAV_FRAME_LOCAL_NED:
+            return None  # body-frame positions: not supported
+        position = tuple(v if u else math.nan for u, v in zip(pos_used, pos_vals, strict=True))
+    velocity = None
+    if any(vel_used):
+        vx, vy, vz = (v if u else 0.0 for u, v in zip(vel_used, vel_vals, strict=True))
+        if frame == MAV_FRAME_BODY_NED:
+            c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+            vx, vy = vx * c - vy * s, vx * s + vy * c
+        velocity = (vx, vy, vz)
+    yaw = msg.yaw if not mask & 0x400 and _finite(msg.yaw) else None
+    yaw_rate = msg.yaw_rate if not mask & 0x800 and _finite(msg.yaw_rate) else None
+    return Target(
+        position_ned=position,  # type: ignore[arg-type]
+        velocity_ned=velocity,
+        yaw_rad=yaw,
+        yaw_rate_radps=yaw_rate,
+    )

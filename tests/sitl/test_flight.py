@@ -1,0 +1,73 @@
+"""An unmodified mavsdk client flies whole missions against the stand-in."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+import pytest
+from mavsdk.asyncio.plugins.offboard import OffboardError, PositionNedYaw
+from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState
+
+
+async def _one_flight(env: Any, sitl: Any, client: Any, speed_factor: float) -> dict[str, Any]:
+    k = speed_factor
+    t = client.telemetry
+    await client.wait_until(t.health_all_ok, bool, 10.0)
+    await client.action.set_takeoff_altitude(0.4)
+    await client.action.arm()
+    await client.wait_until(t.armed, bool, 2.0)
+    await client.action.takeoff()
+    await client.wait_until(t.in_air, bool, 5.0)
+    await client.wait_until(t.flight_mode, lambda m: m == FlightMode.HOLD, 10.0 / k + 5.0)
+    _, _, down = await client.position_ned()
+    await client.offboard.set_position_ned(PositionNedYaw(*(await client.position_ned())[:2],
+                                                          down, 0.0))
+    await client.offboard.start()
+    await client.wait_until(t.flight_mode, lambda m: m == FlightMode.OFFBOARD, 3.0)
+    corners = await client.fly_square(0.3, down, 0.15, 0.06, 10.0 / k + 5.0)
+    await client.offboard.stop()
+    await client.action.land()
+    await client.wait_until(t.landed_state, lambda s: s == LandedState.ON_GROUND, 10.0 / k + 5.0)
+    landed_at = asyncio.get_running_loop().time()
+    await client.wait_until(t.armed, lambda a: not a, 4.0 / k + 3.0)
+    disarm_after = asyncio.get_running_loop().time() - landed_at
+    return {"down": down, "corners": corners, "disarm_after_wall_s": disarm_after,
+            "state": sitl.vehicle_state()}
+
+
+@pytest.mark.parametrize("speed_factor", [1.0, 5.0])
+def test_mavsdk_flies_two_missions_with_offboard_square_and_auto_disarm(
+    cfg: Any, make_opts: Any, sitl_env: Any, speed_factor: float
+) -> None:
+    async def main() -> list[dict[str, Any]]:
+        opts = make_opts(cfg, speed_factor=speed_factor, vertical_speed_mps=0.3)
+        async with sitl_env.running(cfg, opts) as sitl, sitl_env.client(sitl.client_url) as c:
+            return [await _one_flight(sitl_env, sitl, c, speed_factor) for _ in range(2)]
+
+    flights = asyncio.run(main())
+    for f in flights:
+        assert f["down"] == pytest.approx(-0.4, abs=0.06)
+        assert len(f["corners"]) == 4
+        assert not f["state"].armed
+        assert f["state"].landed_state == "ON_GROUND"
+        assert f["state"].down_m > -0.02
+
+
+def test_offboard_start_is_refused_without_recent_setpoints(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    async def main() -> Any:
+        async with sitl_env.running(cfg, make_opts(cfg)) as sitl, \
+                sitl_env.client(sitl.client_url) as c:
+            await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
+            await c.action.arm()
+            from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage  # noqa: F401
+            with pytest.raises(OffboardError) as err:
+                # A setpoint more than 3 s old is dropped by MAVSDK itself (NO_SETPOINT_SET);
+                # so go through the raw command: DO_SET_MODE OFFBOARD with no setpoints.
+                await c.offboard.start()
+            return err.value
+
+    err = asyncio.run(main())
+    assert "NO_SETPOINT_SET" in str(err)

@@ -14,8 +14,8 @@ newline-separated ``KEY=VALUE`` assignments:
 ``$WATCHDOG_USEC`` (with ``$WATCHDOG_PID``, if set, naming this process) is the
 watchdog interval; sd_watchdog_enabled(3) recommends pinging at half of it.
 
-Without ``$NOTIFY_SOCKET`` (run by hand, in tests) every call is a no-op returning
-False. A failed send is logged once and never raised: notification is a courtesy to
+Without ``$NOTIFY_SOCKET`` (run by hand, in tests) every call is a no-op (``notify()``
+returns False). A failed send is logged once and never raised: notification is a courtesy to
 the service manager, and must not abort a flight.
 """
 
@@ -101,31 +101,31 @@ class Notifier:
             return False
         return True
 
-    def ready(self, status: str | None = None) -> bool:
+    def ready(self, status: str | None = None) -> None:
         """READY=1 (optionally with a STATUS line in the same datagram)."""
         lines = ["READY=1"]
         if status is not None:
             lines.append(_status_line(status))
-        return self.notify(*lines)
+        self.notify(*lines)
 
-    def watchdog(self) -> bool:
+    def watchdog(self) -> None:
         """WATCHDOG=1: the main loop is alive."""
-        return self.notify("WATCHDOG=1")
+        self.notify("WATCHDOG=1")
 
-    def status(self, text: str) -> bool:
+    def status(self, text: str) -> None:
         """STATUS=text: one line for ``systemctl status``."""
-        return self.notify(_status_line(text))
+        self.notify(_status_line(text))
 
-    def stopping(self, status: str | None = None) -> bool:
+    def stopping(self, status: str | None = None) -> None:
         """STOPPING=1: a graceful shutdown has begun."""
         lines = ["STOPPING=1"]
         if status is not None:
             lines.append(_status_line(status))
-        return self.notify(*lines)
+        self.notify(*lines)
 
-    def extend_timeout(self, seconds: float) -> bool:
+    def extend_timeout(self, seconds: float) -> None:
         """EXTEND_TIMEOUT_USEC: ask for ``seconds`` more to finish starting or stopping."""
-        return self.notify(f"EXTEND_TIMEOUT_USEC={max(int(seconds * 1e6), 1)}")
+        self.notify(f"EXTEND_TIMEOUT_USEC={max(int(seconds * 1e6), 1)}")
 
     def close(self) -> None:
         if self._sock is not None:

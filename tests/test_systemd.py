@@ -54,10 +54,10 @@ def test_ready_status_watchdog_and_stopping_arrive_as_separate_datagrams(
     path, listener = path_listener
     with Notifier({"NOTIFY_SOCKET": path}) as notifier:
         assert notifier.enabled
-        assert notifier.ready(status="connected")
-        assert notifier.status("SEEK: waypoint 7/30")
-        assert notifier.watchdog()
-        assert notifier.stopping()
+        notifier.ready(status="connected")
+        notifier.status("SEEK: waypoint 7/30")
+        notifier.watchdog()
+        notifier.stopping()
     assert listener.receive() == ["READY=1", "STATUS=connected"]
     assert listener.receive() == ["STATUS=SEEK: waypoint 7/30"]
     assert listener.receive() == ["WATCHDOG=1"]
@@ -69,7 +69,7 @@ def test_abstract_namespace_socket_is_reached_through_the_at_sign() -> None:
     listener = Listener(b"\0" + name.encode())
     try:
         with Notifier({"NOTIFY_SOCKET": "@" + name}) as notifier:
-            assert notifier.watchdog()
+            notifier.watchdog()
         assert listener.receive() == ["WATCHDOG=1"]
     finally:
         listener.sock.close()
@@ -87,16 +87,17 @@ def test_a_newline_in_the_status_text_cannot_inject_an_assignment(
 def test_without_notify_socket_every_call_is_a_silent_no_op() -> None:
     notifier = Notifier({})
     assert not notifier.enabled
-    assert not notifier.ready()
-    assert not notifier.watchdog()
+    notifier.ready()
+    notifier.watchdog()
+    assert not notifier.notify("WATCHDOG=1")
     assert notifier.watchdog_interval_s() is None
 
 
 def test_a_vanished_socket_is_not_fatal(tmp_path: Path) -> None:
     notifier = Notifier({"NOTIFY_SOCKET": str(tmp_path / "gone")})
     assert notifier.enabled
-    assert not notifier.watchdog()
-    assert not notifier.watchdog()
+    notifier.watchdog()  # logged once, not raised
+    assert not notifier.notify("WATCHDOG=1")
     notifier.close()
 
 

@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # Imported here so `companion --help` never pays for matplotlib.
-    from companion.report.html_report import png_bytes, write_html_report
+    from companion.report.flight_report import render_flight_report
+    from companion.report.html_report import write_html_report
     from companion.report.log_data import load_flight
 
     flight = load_flight(args.log)
@@ -35,11 +36,9 @@ def run(args: argparse.Namespace) -> int:
         log.warning("%s: log ends without a summary (cut short?); drawing what it has",
                     args.log)
     out_png: Path = args.out if args.out is not None else args.log.with_suffix(".png")
-    png = png_bytes(flight)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    out_png.write_bytes(png)
+    render_flight_report(flight, out_png)
     print(f"report: {out_png}")
     if args.html is not None:
-        write_html_report(flight, args.html, png)
+        write_html_report(flight, args.html, out_png.read_bytes())
         print(f"report: {args.html}")
     return 0

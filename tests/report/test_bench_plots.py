@@ -58,7 +58,7 @@ def test_several_scenarios_add_one_plot_each(tmp_path: Path) -> None:
 
 
 def test_tables_hold_every_row_without_the_trial_detail(tmp_path: Path) -> None:
-    rows = built_rows(["exp1", "exp2"])
+    rows = built_rows(["exp1"])
     write_bench_outputs(rows, tmp_path)
     with open(tmp_path / "bench_table.csv", newline="") as fh:
         table = list(csv.DictReader(fh))

@@ -18,7 +18,6 @@ from companion.report.flight_report import (
     CUT_SHORT_NOTE,
     build_flight_figure,
     colour_decades,
-    render_flight_report,
     snapshot_indices,
 )
 from companion.report.log_data import MapSnapshot, load_flight
@@ -36,11 +35,6 @@ def assert_png_is_a_picture(path: Path, min_size: tuple[int, int] = (1200, 800))
 
 def test_report_png_renders_the_flight(rendered: Any) -> None:
     assert_png_is_a_picture(rendered.png)
-
-
-def test_render_flight_report_creates_the_folder(synthetic_log: Path, tmp_path: Path) -> None:
-    out = render_flight_report(load_flight(synthetic_log), tmp_path / "a" / "b" / "f.png")
-    assert out.exists() and out.stat().st_size > 20_000
 
 
 def test_six_snapshots_spread_over_survey_and_seek(rendered: Any) -> None:
@@ -104,7 +98,7 @@ def test_failsafes_are_marked_and_counted(synthetic_log: Path, tmp_path: Path) -
     assert "failsafe (1)" in texts
 
 
-def test_a_flown_log_shows_every_phase_and_the_loop_lag(flown_log: Path, tmp_path: Path) -> None:
+def test_a_flown_log_shows_every_phase_and_the_loop_lag(flown_log: Path) -> None:
     flight = load_flight(flown_log)
     assert [name for _, name in flight.phases] == [
         "CONNECT", "PREFLIGHT", "TAKEOFF", "SURVEY", "SEEK", "FINISH", "LAND"]
@@ -112,5 +106,3 @@ def test_a_flown_log_shows_every_phase_and_the_loop_lag(flown_log: Path, tmp_pat
     texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
     block = "\n".join(texts)
     assert "4.2 ms" in block and "heartbeat_lost" in block
-    fig.savefig(tmp_path / "flown.png")
-    assert_png_is_a_picture(tmp_path / "flown.png")

@@ -106,8 +106,8 @@ class MavlinkSensorConfig(_Model):
     gas_field: Literal["value", "x", "y", "z"] = "value"
     time_source: Literal["message", "receipt"] = Field(
         "message",
-        description='"message": the time_boot_ms/time_usec the message carries (autopilot '
-        'time); "receipt": the mission clock when it arrived (a sensor with its own clock)',
+        description='"message": the sender\'s time_boot_ms/time_usec, aligned to the mission '
+        'clock (a delayed message keeps its age); "receipt": the mission clock at arrival',
     )
 
 

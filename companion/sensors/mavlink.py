@@ -7,12 +7,15 @@ Wind: ``WIND_COV`` (the autopilot's wind estimate, NED; PX4 sends it only when E
 estimates wind, see MAVLINK.md "Real PX4" (f)).
 
 All three come through ``MavlinkDirectAsync(system).subscribe_message(name)``, whose
-``fields_json`` is parsed with ``json.loads`` (NaN and Inf arrive as ``null``). The
-message's own time (``time_boot_ms`` or ``time_usec``, the autopilot's boot clock,
-which the mission clock follows) stamps the reading; ``time_source = "receipt"``
-stamps it with ``clock()`` at arrival instead (for a sensor with its own clock).
+``fields_json`` is parsed with ``json.loads`` (NaN and Inf arrive as ``null``).
 mavlink_direct is used for wind too, rather than ``Telemetry.subscribe_wind()``,
 because it keeps WIND_COV's ``time_usec``.
+
+Timestamps (``time_source = "message"``, the default): a reading is stamped with the
+time the sender put in the message (``time_boot_ms`` or ``time_usec``), mapped to
+the mission clock by ``SenderClock``, so a message that sat in a radio's buffer keeps
+its true age and goes stale instead of looking fresh. ``time_source = "receipt"``
+stamps each reading with ``clock()`` when it arrives.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import contextlib
 import json
 import logging
 import math
+from collections import deque
 from typing import Any
 
 from companion.config import MavlinkSensorConfig
@@ -58,6 +62,35 @@ def message_time_s(fields: dict[str, Any]) -> float | None:
     return None
 
 
+class SenderClock:
+    """Maps a sender's clock (seconds since its boot) onto the mission clock.
+
+    The two differ by an offset (the mission starts long after the autopilot boots;
+    a sensor board has a clock of its own). A message stamped ``t_msg`` that arrives
+    at mission time ``now`` after a link delay ``d ≥ 0`` gives
+
+        t_msg − now = offset − d   ⇒   offset ≈ max over recent messages of (t_msg − now)
+
+    (the least delayed message of the last ``window_s`` bounds it best), and the
+    reading's mission time is ``t_msg − offset`` (never later than its arrival). A
+    sliding window, not an all-time max, lets the estimate follow a sender that
+    rebooted: its readings look stale for at most ``window_s``, then align again.
+    """
+
+    def __init__(self, window_s: float = 10.0) -> None:
+        self._window_s = window_s
+        self._candidates: deque[tuple[float, float]] = deque()  # (now, t_msg − now), max first
+
+    def to_mission(self, t_msg_s: float, now_s: float) -> float:
+        lead_s = t_msg_s - now_s
+        while self._candidates and self._candidates[-1][1] <= lead_s:
+            self._candidates.pop()
+        self._candidates.append((now_s, lead_s))
+        while self._candidates[0][0] < now_s - self._window_s:
+            self._candidates.popleft()
+        return t_msg_s - self._candidates[0][1]
+
+
 class _MavlinkSubscription:
     """One ``subscribe_message(name)`` stream feeding ``_handle`` from a task.
 
@@ -71,6 +104,7 @@ class _MavlinkSubscription:
         self._message_name = message_name
         self._clock = clock
         self._time_source = time_source
+        self._sender_clock = SenderClock()
         self._task: asyncio.Task[None] | None = None
 
     async def start(self) -> None:
@@ -118,11 +152,12 @@ class _MavlinkSubscription:
             log.debug("malformed %s: %s (%s)", self._message_name, fields_json, exc)
 
     def _stamp(self, fields: dict[str, Any]) -> float:
+        now_s = self._clock()
         if self._time_source == "message":
-            t_s = message_time_s(fields)
-            if t_s is not None:
-                return t_s
-        return self._clock()
+            t_msg_s = message_time_s(fields)
+            if t_msg_s is not None:
+                return self._sender_clock.to_mission(t_msg_s, now_s)
+        return now_s
 
     def _handle(self, fields: dict[str, Any]) -> None:
         raise NotImplementedError

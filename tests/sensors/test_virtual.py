@@ -119,3 +119,35 @@ def test_wind_follows_the_moving_vehicle_and_goes_stale_after_stop() -> None:
     assert fresh is not None
     assert (fresh.u_mps, fresh.v_mps) == (1.2, -0.7)
     assert after_stop is None
+
+
+def test_virtual_pair_reads_the_builtin_simulated_world() -> None:
+    from companion.config import default_config_path, load_config
+    from companion.sensors.factory import build_sensors
+    from sim.scenarios import make_scenario
+    from sim.world import build_world
+
+    cfg = load_config(default_config_path())
+    scenario = make_scenario(cfg, "exp1")
+    world = build_world(cfg, scenario)
+    sx, sy = scenario.source_xy
+    reference = build_world(cfg, scenario)
+
+    async def main() -> tuple[GasReading | None, WindReading | None]:
+        clock = MissionClock(speed=5.0)
+        gas, wind = build_sensors(
+            cfg, clock=clock, position=lambda: (sx, sy), world=world
+        )
+        await gas.start()
+        await wind.start()
+        await asyncio.sleep(0.2)
+        now = clock()
+        readings = gas.latest(now, 1.0), wind.latest(now, 1.0)
+        await gas.stop()
+        await wind.stop()
+        return readings
+
+    g, w = asyncio.run(main())
+    assert g is not None and w is not None
+    assert math.isfinite(g.value) and g.value >= 0.0
+    assert (w.u_mps, w.v_mps) == pytest.approx(reference.wind(sx, sy, w.t_s))

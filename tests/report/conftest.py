@@ -203,3 +203,15 @@ def rendered(flight_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Rend
 @pytest.fixture(scope="session")
 def rendered_cut(truncated_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Rendered:
     return _render(truncated_log, tmp_path_factory.mktemp("png") / "cut.png")
+
+
+@pytest.fixture(scope="session")
+def recorded_flown_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real `companion demo` flight log (mavsdk + the SITL stand-in, exp1), recorded
+    2026-12-14 and kept gzipped in tests/report/data: a flown log without flying in CI."""
+    import gzip
+
+    source = Path(__file__).parent / "data" / "demo_exp1_flown.jsonl.gz"
+    out = tmp_path_factory.mktemp("flown") / "demo_exp1_flown.jsonl"
+    out.write_bytes(gzip.decompress(source.read_bytes()))
+    return out

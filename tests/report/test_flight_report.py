@@ -106,3 +106,15 @@ def test_a_flown_log_shows_every_phase_and_the_loop_lag(flown_log: Path) -> None
     texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
     block = "\n".join(texts)
     assert "4.2 ms" in block and "heartbeat_lost" in block
+
+
+def test_a_recorded_flight_through_mavsdk_renders(recorded_flown_log: Path, tmp_path: Path) -> None:
+    flight = load_flight(recorded_flown_log)
+    names = [name for _, name in flight.phases]
+    assert names[0] == "CONNECT" and {"TAKEOFF", "SURVEY", "SEEK"} <= set(names)
+    assert flight.events and flight.summary is not None
+    fig = build_flight_figure(flight)
+    fig.savefig(tmp_path / "flown.png")
+    assert_png_is_a_picture(tmp_path / "flown.png")
+    texts = "\n".join(a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text")))
+    assert f"{flight.summary['loop_lag_p99_ms']:.1f} ms" in texts

@@ -68,7 +68,6 @@ def build_wind_sensor(
 ) -> WindSensor:
     """The wind sensor ``cfg.sensors.wind`` names (arena frame)."""
     s = cfg.sensors
-    yaw_deg = cfg.arena.x_axis_yaw_deg
     if s.wind == "virtual":
         return VirtualWindSensor(_need_world(world, "wind"), clock, position, s.sample_rate_hz)
     if s.wind == "constant":
@@ -77,11 +76,11 @@ def build_wind_sensor(
         wind_system = _need_system(system, "wind")
         from companion.sensors.mavlink import MavlinkWindSensor
 
-        return MavlinkWindSensor(wind_system, s.mavlink, clock, yaw_deg)
+        return MavlinkWindSensor(wind_system, s.mavlink, clock, cfg.arena)
     _check_fields(s.serial_wind, 2, "serial_wind")
     from companion.sensors.serial import SerialWindSensor
 
-    return SerialWindSensor(s.serial_wind, clock, yaw_deg)
+    return SerialWindSensor(s.serial_wind, clock, cfg.arena)
 
 
 def build_sensors(

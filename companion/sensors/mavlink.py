@@ -28,10 +28,10 @@ import math
 from collections import deque
 from typing import Any
 
-from companion.config import MavlinkSensorConfig
+from companion.config import ArenaConfig, MavlinkSensorConfig
 from companion.errors import ConfigError, SensorError
+from companion.frames import ned_vector_to_arena
 from companion.sensors.base import GasReading, LatestReading, SensorStats, WindReading
-from companion.sensors.ned import ned_vector_to_arena
 from companion.sensors.virtual import Clock
 
 log = logging.getLogger(__name__)
@@ -191,15 +191,15 @@ class MavlinkWindSensor(_MavlinkSubscription):
     """Wind from WIND_COV (``wind_x`` north, ``wind_y`` east, m/s) in the arena frame."""
 
     def __init__(
-        self, system: object, cfg: MavlinkSensorConfig, clock: Clock, x_axis_yaw_deg: float
+        self, system: object, cfg: MavlinkSensorConfig, clock: Clock, arena: ArenaConfig
     ) -> None:
         super().__init__(system, "WIND_COV", clock, cfg.time_source)
-        self._yaw_deg = x_axis_yaw_deg
+        self._arena = arena
         self._held: LatestReading[WindReading] = LatestReading(self.stats)
 
     def _handle(self, fields: dict[str, Any]) -> None:
         north, east = _number(fields["wind_x"]), _number(fields["wind_y"])
-        u_mps, v_mps = ned_vector_to_arena(north, east, self._yaw_deg)
+        u_mps, v_mps = ned_vector_to_arena(self._arena, north, east)
         self._held.offer(WindReading(self._stamp(fields), u_mps, v_mps))
 
     def latest(self, now_s: float, max_age_s: float) -> WindReading | None:

@@ -23,10 +23,10 @@ import os
 import termios
 import tty
 
-from companion.config import SerialPortConfig
+from companion.config import ArenaConfig, SerialPortConfig
 from companion.errors import ConfigError, SensorError
+from companion.frames import ned_vector_to_arena
 from companion.sensors.base import GasReading, LatestReading, SensorStats, WindReading
-from companion.sensors.ned import ned_vector_to_arena
 from companion.sensors.virtual import Clock
 
 log = logging.getLogger(__name__)
@@ -180,15 +180,15 @@ class SerialGasSensor(_SerialLineSensor):
 class SerialWindSensor(_SerialLineSensor):
     """An anemometer printing u and v (arena frame, or north and east) a line."""
 
-    def __init__(self, cfg: SerialPortConfig, clock: Clock, x_axis_yaw_deg: float) -> None:
+    def __init__(self, cfg: SerialPortConfig, clock: Clock, arena: ArenaConfig) -> None:
         super().__init__(cfg, clock, n_fields=2)
-        self._yaw_deg = x_axis_yaw_deg
+        self._arena = arena
         self._held: LatestReading[WindReading] = LatestReading(self.stats)
 
     def _offer(self, t_s: float, values: list[float]) -> None:
         u_mps, v_mps = values
         if self._cfg.frame == "ned":
-            u_mps, v_mps = ned_vector_to_arena(u_mps, v_mps, self._yaw_deg)
+            u_mps, v_mps = ned_vector_to_arena(self._arena, u_mps, v_mps)
         self._held.offer(WindReading(t_s, u_mps, v_mps))
 
     def latest(self, now_s: float, max_age_s: float) -> WindReading | None:

@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from companion.config import MavlinkSensorConfig
+from companion.config import ArenaConfig, MavlinkSensorConfig
 from companion.errors import ConfigError
 from companion.sensors.mavlink import MavlinkGasSensor, MavlinkWindSensor, SenderClock
 
@@ -180,7 +180,8 @@ def test_wind_cov_is_rotated_into_the_arena_frame_and_goes_stale() -> None:
 
     async def body(peer: Peer, system: object) -> None:
         # Arena x axis pointing east: arena (u, v) = (east, -north).
-        sensor = MavlinkWindSensor(system, MavlinkSensorConfig(), peer.clock, x_axis_yaw_deg=90.0)
+        arena = ArenaConfig(x_axis_yaw_deg=90.0)
+        sensor = MavlinkWindSensor(system, MavlinkSensorConfig(), peer.clock, arena)
         await sensor.start()
         await _until(lambda: sensor.stats.accepted > 0, lambda: peer.wind_cov(1.0, -0.5))
         seen["reading"] = sensor.latest(peer.clock(), max_age_s=1.0)

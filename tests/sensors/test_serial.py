@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from companion.config import SerialPortConfig
+from companion.config import ArenaConfig, SerialPortConfig
 from companion.errors import ConfigError, SensorError
 from companion.sensors.base import GasReading, WindReading
 from companion.sensors.serial import SerialGasSensor, SerialWindSensor
@@ -78,7 +78,7 @@ def test_whitespace_separated_anemometer_gives_wind_in_the_arena_frame() -> None
     cfg = SerialPortConfig(port=pty.path, separator="", fields=(2, 1), frame="ned")
 
     async def main() -> WindReading | None:
-        sensor = SerialWindSensor(cfg, _clock, x_axis_yaw_deg=90.0)
+        sensor = SerialWindSensor(cfg, _clock, ArenaConfig(x_axis_yaw_deg=90.0))
         await sensor.start()
         pty.write("W  -0.50\t1.00\n")  # fields: tag, east, north
         await _until(lambda: sensor.stats.accepted >= 1)

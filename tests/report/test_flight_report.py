@@ -7,6 +7,7 @@ PNG and every text on the figure.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from companion.report.flight_report import (
     colour_decades,
     snapshot_indices,
 )
-from companion.report.log_data import MapSnapshot, load_flight
+from companion.report.log_data import FlightData, MapSnapshot, load_flight
 
 MIN_PIXEL_STD = 0.05  # a blank or single-colour image has ~0
 
@@ -118,3 +119,36 @@ def test_a_recorded_flight_through_mavsdk_renders(recorded_flown_log: Path, tmp_
     assert_png_is_a_picture(tmp_path / "flown.png")
     texts = "\n".join(a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text")))
     assert f"{flight.summary['loop_lag_p99_ms']:.1f} ms" in texts
+
+
+def _flight_with_maps(map_times: list[float], phases: list[tuple[float, str]]) -> FlightData:
+    base = flight_stub()
+    maps = [MapSnapshot(t, np.ones((2, 2)) / 4, 0.0, 0.0, 1.0, 1.0) for t in map_times]
+    return replace(base, maps=maps, phases=phases, last_t_s=max([*map_times, 0.0]))
+
+
+def flight_stub() -> FlightData:
+    empty = np.zeros(0)
+    return FlightData(
+        path=Path("stub.jsonl"), config={}, bounds_m=(0.0, 2.0, 0.0, 2.0), threshold=None,
+        sample_t_s=empty, sample_x_m=empty, sample_y_m=empty, reading=empty,
+        detection=empty.astype(bool), wind_u_mps=empty, wind_v_mps=empty,
+        waypoint_t_s=empty, waypoint_k=empty.astype(np.int64), waypoint_x_m=empty,
+        waypoint_y_m=empty, estimate_t_s=empty, estimate_x_m=empty, estimate_y_m=empty,
+        maps=[], phases=[],
+    )
+
+
+def test_snapshots_skip_maps_outside_survey_and_seek() -> None:
+    times = [float(t) for t in range(0, 121, 2)]
+    flight = _flight_with_maps(times, [(0.0, "TAKEOFF"), (10.0, "SURVEY"), (40.0, "SEEK"),
+                                       (100.0, "LAND")])
+    chosen = np.array([flight.maps[i].t_s for i in snapshot_indices(flight)])
+    targets = 10.0 + (100.0 - 10.0) * np.arange(1, 7) / 6  # SURVEY start .. SEEK end
+    assert chosen.size == 6
+    assert np.all(np.abs(chosen - targets) <= 1.0)  # maps every 2 s: the nearest is ≤ 1 s off
+
+
+def test_fewer_maps_than_panels_are_all_shown_once() -> None:
+    flight = _flight_with_maps([5.0, 6.0, 30.0], [(0.0, "SURVEY"), (20.0, "SEEK")])
+    assert snapshot_indices(flight) == [0, 1, 2]

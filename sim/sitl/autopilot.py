@@ -45,6 +45,7 @@ from sim.sitl.world_feed import WorldFeed, WorldModel
 log = logging.getLogger(__name__)
 
 _PHYSICS_STEP_S = 0.02  # simulated
+_WINDOW_FAULTS = ("drop_setpoints", "gas_nan", "gas_stuck", "gas_dropout", "wind_missing")
 _MAX_LOOP_SLEEP_S = 0.02  # wall
 
 
@@ -214,8 +215,8 @@ class SitlAutopilot:
     def inject(self, fault: str, **kw: Any) -> None:
         """Apply a fault now (call on the stand-in's loop; SitlThread.inject does that).
 
-        ``cut`` (duration_s), ``loss`` (percent), ``latency`` (ms), ``battery_low``,
-        ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` (n, default 1),
+        ``cut`` / ``drop_setpoints`` (duration_s), ``loss`` (percent), ``latency`` (ms),
+        ``battery_low``, ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` (n, default 1),
         ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` (duration_s, default
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
         default "POSCTL"), ``clear`` (end every live fault).
@@ -235,7 +236,7 @@ class SitlAutopilot:
             f.drain = self.battery.drain_factor = float(kw["factor"])
         elif fault in ("reject_offboard", "reject_arm"):
             setattr(f, fault, getattr(f, fault) + int(kw.get("n", 1)))
-        elif fault in ("gas_nan", "gas_stuck", "gas_dropout", "wind_missing"):
+        elif fault in _WINDOW_FAULTS:
             getattr(f, fault).append(Window(now, duration))
         elif fault == "glitch":
             self.dyn.glitch(float(kw.get("north_m", 0.0)), float(kw.get("east_m", 0.0)))

@@ -7,6 +7,7 @@ or ``D = inf`` = from T on, a bare key = the whole run):
     loss=10                 drop 10 % of the datagrams, each direction, independently
     latency_ms=50           add 50 ms (wall clock) to every datagram, each direction
     cut=30:5                no datagram in or out from t = 30 s for 5 s
+    drop_setpoints=30:1.5   offboard setpoints are dropped on arrival (a gap in the stream)
     glitch=40:1.5[:-0.5]    at t = 40 s the position estimate jumps 1.5 m north (-0.5 m east)
     gas_nan=20:5            the gas reading is NaN
     gas_stuck=20:5          the gas reading freezes at its last value
@@ -27,7 +28,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-_WINDOW_KEYS = ("cut", "gas_nan", "gas_stuck", "gas_dropout", "wind_missing")
+_WINDOW_KEYS = ("cut", "drop_setpoints", "gas_nan", "gas_stuck", "gas_dropout", "wind_missing")
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,7 @@ class FaultSpec:
     loss_percent: float = 0.0
     latency_ms: float = 0.0
     cut: tuple[Window, ...] = ()
+    drop_setpoints: tuple[Window, ...] = ()
     glitch: tuple[Glitch, ...] = ()
     gas_nan: tuple[Window, ...] = ()
     gas_stuck: tuple[Window, ...] = ()
@@ -150,6 +152,7 @@ class FaultSpec:
             reject_offboard=other.reject_offboard or self.reject_offboard,
             reject_arm=other.reject_arm or self.reject_arm,
             cut=self.cut + other.cut,
+            drop_setpoints=self.drop_setpoints + other.drop_setpoints,
             glitch=self.glitch + other.glitch,
             gas_nan=self.gas_nan + other.gas_nan,
             gas_stuck=self.gas_stuck + other.gas_stuck,
@@ -211,6 +214,7 @@ class FaultState:
     loss_percent: float = 0.0
     latency_ms: float = 0.0
     cut: list[Window] = field(default_factory=list)
+    drop_setpoints: list[Window] = field(default_factory=list)
     gas_nan: list[Window] = field(default_factory=list)
     gas_stuck: list[Window] = field(default_factory=list)
     gas_dropout: list[Window] = field(default_factory=list)
@@ -227,6 +231,7 @@ class FaultState:
             loss_percent=spec.loss_percent,
             latency_ms=spec.latency_ms,
             cut=list(spec.cut),
+            drop_setpoints=list(spec.drop_setpoints),
             gas_nan=list(spec.gas_nan),
             gas_stuck=list(spec.gas_stuck),
             gas_dropout=list(spec.gas_dropout),

@@ -21,6 +21,7 @@ from sim.sitl.commander import (
     Commander,
 )
 from sim.sitl.dynamics import Target
+from sim.sitl.faults import FaultState
 from sim.sitl.geo import GeoOrigin
 from sim.sitl.link import Address, UdpLink
 from sim.sitl.modes import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Px4Mode
@@ -54,6 +55,7 @@ class Host(Protocol):
 
     commander: Commander
     params: ParamTable
+    faults: FaultState
     origin: GeoOrigin
     airframe_xy_speed_mps: float
 
@@ -220,17 +222,20 @@ class MessageHandler:
             self.host.reply(link, self.host.param_value(param.name))
 
     # ---------------------------------------------------------------- setpoints
+    def _setpoints_dropped(self) -> bool:
+        return self.host.faults.active(self.host.faults.drop_setpoints, self.host.now()[0])
+
     def _setpoint_local(self, msg: Any, link: UdpLink) -> None:
-        if msg.target_system not in (0, 1):
+        if msg.target_system not in (0, 1) or self._setpoints_dropped():
             return
         target = local_target(msg, self.host.commander.dyn.yaw_rad)
         if target is not None:
             self.host.commander.on_setpoint(target, *self.host.now())
 
     def _setpoint_global(self, msg: Any, link: UdpLink) -> None:
-        if msg.target_system not in (0, 1) or msg.coordinate_frame not in (
-            MAV_FRAME_GLOBAL_INT, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-        ):
+        if self._setpoints_dropped() or msg.target_system not in (0, 1):
+            return
+        if msg.coordinate_frame not in (MAV_FRAME_GLOBAL_INT, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
             return
         if msg.type_mask & 0b111:
             return  # only full position setpoints

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import math
 import socket
 import time
@@ -96,6 +97,26 @@ class Flyer:
         return reached
 
 
+class Recorder:
+    """Collects raw messages a mavsdk client receives (mavlink_direct), by name."""
+
+    def __init__(self, flyer: Flyer, names: list[str]) -> None:
+        self.messages: list[tuple[float, str, dict[str, Any]]] = []
+        self._tasks = [asyncio.create_task(self._collect(flyer, n)) for n in names]
+
+    async def _collect(self, flyer: Flyer, name: str) -> None:
+        async for msg in flyer.direct.subscribe_message(name):
+            self.messages.append((time.monotonic(), msg.message_name, json.loads(msg.fields_json)))
+
+    def of(self, name: str) -> list[dict[str, Any]]:
+        return [f for _, n, f in self.messages if n == name]
+
+    async def close(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        await asyncio.gather(*self._tasks, return_exceptions=True)
+
+
 @contextlib.asynccontextmanager
 async def mavsdk_client(url: str, timeout_s: float = 10.0) -> AsyncIterator[Flyer]:
     config = Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER)
@@ -155,6 +176,7 @@ def sitl_env() -> Any:
     env.running = running  # type: ignore[attr-defined]
     env.client = mavsdk_client  # type: ignore[attr-defined]
     env.LinearWorld = LinearWorld  # type: ignore[attr-defined]
+    env.Recorder = Recorder  # type: ignore[attr-defined]
     env.free_udp_port = free_udp_port  # type: ignore[attr-defined]
     env.monotonic = time.monotonic  # type: ignore[attr-defined]
     return env

@@ -6,7 +6,7 @@ import asyncio
 from typing import Any
 
 import pytest
-from mavsdk.asyncio.plugins.offboard import OffboardError, PositionNedYaw
+from mavsdk.asyncio.plugins.offboard import PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState
 
 
@@ -52,22 +52,3 @@ def test_mavsdk_flies_two_missions_with_offboard_square_and_auto_disarm(
         assert not f["state"].armed
         assert f["state"].landed_state == "ON_GROUND"
         assert f["state"].down_m > -0.02
-
-
-def test_offboard_start_is_refused_without_recent_setpoints(
-    cfg: Any, make_opts: Any, sitl_env: Any
-) -> None:
-    async def main() -> Any:
-        async with sitl_env.running(cfg, make_opts(cfg)) as sitl, \
-                sitl_env.client(sitl.client_url) as c:
-            await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
-            await c.action.arm()
-            from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage  # noqa: F401
-            with pytest.raises(OffboardError) as err:
-                # A setpoint more than 3 s old is dropped by MAVSDK itself (NO_SETPOINT_SET);
-                # so go through the raw command: DO_SET_MODE OFFBOARD with no setpoints.
-                await c.offboard.start()
-            return err.value
-
-    err = asyncio.run(main())
-    assert "NO_SETPOINT_SET" in str(err)

@@ -1,0 +1,88 @@
+"""PX4's offboard rules: setpoint loss -> POSCTL failsafe and back; disarm refused in air."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+import pytest
+from mavsdk.asyncio.plugins.action import ActionError
+from mavsdk.asyncio.plugins.offboard import OffboardError, PositionNedYaw
+from mavsdk.asyncio.plugins.telemetry import FlightMode
+
+PREARM_CHECK = 0x10000000
+POSCTL_CUSTOM_MODE = 3 << 16
+OFFBOARD_CUSTOM_MODE = 6 << 16
+
+
+async def _hover_in_offboard(c: Any, k: float) -> None:
+    t = c.telemetry
+    await c.wait_until(t.health_all_ok, bool, 10.0)
+    await c.action.set_takeoff_altitude(0.4)
+    await c.action.arm()
+    await c.action.takeoff()
+    await c.wait_until(t.flight_mode, lambda m: m == FlightMode.HOLD, 10.0 / k + 5.0)
+    n, e, d = await c.position_ned()
+    await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+    await c.offboard.start()
+    await c.wait_until(t.flight_mode, lambda m: m == FlightMode.OFFBOARD, 3.0)
+
+
+@pytest.mark.parametrize("speed_factor", [1.0, 5.0])
+def test_setpoint_loss_falls_back_to_posctl_like_px4_and_returns_to_offboard(
+    cfg: Any, make_opts: Any, sitl_env: Any, speed_factor: float
+) -> None:
+    gap_sim_s = 2.0 if speed_factor == 1.0 else 3.0
+
+    async def main() -> dict[str, Any]:
+        opts = make_opts(cfg, speed_factor=speed_factor, vertical_speed_mps=0.3)
+        async with sitl_env.running(cfg, opts) as sitl, sitl_env.client(sitl.client_url) as c:
+            await _hover_in_offboard(c, speed_factor)
+            rec = sitl_env.Recorder(c, ["HEARTBEAT", "SYS_STATUS", "STATUSTEXT"])
+            await asyncio.sleep(0.3)
+            sitl.inject("drop_setpoints", duration_s=gap_sim_s)
+            await asyncio.sleep(gap_sim_s / speed_factor + 1.5)
+            active_after = await c.offboard.is_active()
+            mode_after = await c.telemetry.flight_mode()
+            in_air = await c.telemetry.in_air()
+            with pytest.raises(ActionError) as refused:
+                await c.action.disarm()
+            state = sitl.vehicle_state()
+            await rec.close()
+            return {"rec": rec, "active": active_after, "mode": mode_after, "in_air": in_air,
+                    "refused": refused.value, "state": state}
+
+    r = asyncio.run(main())
+    beats = r["rec"].of("HEARTBEAT")
+    modes = [(b["base_mode"], b["custom_mode"], b["system_status"]) for b in beats]
+    assert (209, POSCTL_CUSTOM_MODE, 5) in modes  # armed | manual input | stabilize | custom
+    first_fallback = modes.index((209, POSCTL_CUSTOM_MODE, 5))
+    assert (145, OFFBOARD_CUSTOM_MODE, 4) in modes[first_fallback:]  # back by itself
+    health = [s["onboard_control_sensors_health"] for s in r["rec"].of("SYS_STATUS")]
+    assert any(not h & PREARM_CHECK for h in health)
+    assert health[-1] & PREARM_CHECK
+    texts = [s["text"] for s in r["rec"].of("STATUSTEXT")]
+    assert any("Failsafe" in t for t in texts)
+    assert r["active"] and r["mode"] == FlightMode.OFFBOARD and r["in_air"]
+    assert "COMMAND_DENIED" in str(r["refused"])
+    assert r["state"].armed
+
+
+def test_offboard_start_is_refused_when_no_setpoint_reached_the_autopilot(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    async def main() -> tuple[Any, Any]:
+        async with sitl_env.running(cfg, make_opts(cfg, speed_factor=5.0)) as sitl, \
+                sitl_env.client(sitl.client_url) as c:
+            await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
+            await c.action.arm()
+            sitl.inject("drop_setpoints", duration_s=1e6)
+            await c.offboard.set_position_ned(PositionNedYaw(1.0, 1.0, -0.5, 0.0))
+            await asyncio.sleep(0.2)
+            with pytest.raises(OffboardError) as err:
+                await c.offboard.start()
+            return err.value, sitl.vehicle_state()
+
+    err, state = asyncio.run(main())
+    assert "COMMAND_DENIED" in str(err)
+    assert state.mode == "HOLD"

@@ -190,11 +190,15 @@ class PlannerConfig(_Model):
         math.inf, gt=0.0, description="isa-lmls: a reading this high starts the crossing passes"
     )
     refine_half_m: float = Field(0.22, gt=0.0, description="half length of a crossing pass")
-    refine_min_passes: int = Field(2, ge=1, le=100)
-    refine_max_passes: int = Field(6, ge=1, le=100)
+    refine_max_passes: int = Field(6, ge=1, le=100, description="at most this many passes")
     refine_settle_m: float = Field(
-        0.02, ge=0.0, description="stop once a pass moved the estimate less than this"
+        0.02, ge=0.0, description="stop once a pair of passes moved the estimate less than this"
     )
+    refine_collapse: float = Field(
+        0.25, gt=0.0, le=1.0, description="upwind pass ends in clean air: readings below this x max"
+    )
+    wind_tau_s: float = Field(10.0, gt=0.0, description="time constant of the mean wind")
+    tail_s: float = Field(0.5, gt=0.0, description="a leg's end: its readings of this last time")
     survey: tuple[tuple[float, float], ...] = Field(
         ((1.0, 0.3), (1.7, 0.3), (1.7, 1.7), (0.3, 1.7), (0.3, 0.3)),
         description="deterministic survey waypoints P0 -> P1, arena frame (m)",

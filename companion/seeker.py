@@ -26,6 +26,7 @@ waypoints handed out, survey included).
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Literal
 
 import numpy as np
@@ -51,6 +52,7 @@ from companion.planner.integrated import (
     metaheuristic_step_m,
     normalised_leg_mean,
 )
+from companion.planner.refine import CrossingRefiner
 from companion.planner.survey import Survey
 from companion.samples import Sample, Waypoint
 
@@ -97,9 +99,17 @@ class Seeker:
         self._leg_start: Vec | None = None
         self._leg_sum = 0.0
         self._leg_n = 0
+        self._leg_detections = 0
+        self._leg_wind = np.zeros(2)
         self._last_reading: float | None = None
         self._prev_leg_mean: float | None = None
         self._heading: Vec | None = None
+        self._leg_upwind: Vec | None = None  # -mean wind of a leg with detections
+        self._refiner: CrossingRefiner | None = None
+        self._wind_mean = np.zeros(2)
+        self._wind_t_s: float | None = None
+        tail_n = max(1, round(cfg.sensors.sample_rate_hz * pc.tail_s))
+        self._recent: deque[float] = deque(maxlen=tail_n)  # the last readings of the leg
         self._psi_max = 0.0
         self._worst: tuple[float, Vec] | None = None
         self._best_xy: Vec | None = None
@@ -125,7 +135,11 @@ class Seeker:
         self._feed_map(sample, detection)
         self._leg_sum += sample.reading
         self._leg_n += 1
+        self._leg_detections += int(detection)
+        self._leg_wind += (sample.wind_u_mps, sample.wind_v_mps)
+        self._update_wind_mean(sample)
         self._last_reading = sample.reading
+        self._recent.append(sample.reading)
         if sample.reading > self._psi_max or self._best_xy is None:
             self._psi_max = max(self._psi_max, sample.reading)
             top = self.tracker.top()
@@ -135,6 +149,19 @@ class Seeker:
         if sample.reading >= self.cfg.planner.stop_reading and self.phase != "done":
             self._stop("high_reading")
         return detection
+
+    def _update_wind_mean(self, sample: Sample) -> None:
+        """Exponential mean of the measured wind, time constant ``wind_tau_s``."""
+        wind = np.array([sample.wind_u_mps, sample.wind_v_mps])
+        if self._wind_t_s is None:
+            self._wind_mean = wind
+        else:
+            a = 1.0 - math.exp(-max(sample.t_s - self._wind_t_s, 0.0) / self.cfg.planner.wind_tau_s)
+            self._wind_mean = self._wind_mean + a * (wind - self._wind_mean)
+        self._wind_t_s = sample.t_s
+
+    def _heading_or_x(self) -> Vec:
+        return self._heading if self._heading is not None else np.array([1.0, 0.0])
 
     def _feed_map(self, sample: Sample, detection: bool) -> None:
         interval = self.cfg.planner.map_update_interval_s
@@ -193,6 +220,9 @@ class Seeker:
                 self.phase = "seek"
         if point is None:
             point = self._seek_point(p, leg_mean)
+        if point is None:
+            self._stop("high_reading")  # the crossing passes after a very high reading
+            return None
         k = len(self.waypoints)
         wp = Waypoint(k=k, x_m=float(point[0]), y_m=float(point[1]), phase=self.phase)
         self.waypoints.append(wp)
@@ -209,11 +239,28 @@ class Seeker:
         if self._leg_start is not None and float(np.hypot(*(p - self._leg_start))) > 1e-6:
             self._heading = unit(p - self._leg_start)
         self._leg_start = p
-        self._leg_sum, self._leg_n = 0.0, 0
+        self._leg_upwind = (
+            unit(-self._leg_wind) if self._leg_detections and np.any(self._leg_wind) else None
+        )
+        self._leg_sum, self._leg_n, self._leg_detections = 0.0, 0, 0
+        self._leg_wind = np.zeros(2)
         return leg_mean
 
-    def _seek_point(self, p: Vec, leg_mean: float) -> Vec:
+    def _seek_point(self, p: Vec, leg_mean: float) -> Vec | None:
         pc = self.cfg.planner
+        refine = self.planner == "isa-lmls" and self._psi_max >= pc.refine_reading
+        if refine and self._refiner is None:
+            self._refiner = CrossingRefiner(
+                self.fence, pc.gamma_m, pc.refine_half_m, pc.refine_max_passes,
+                pc.refine_settle_m, pc.refine_collapse,
+            )  # fmt: skip
+        if self._refiner is not None:
+            top = self.tracker.top()
+            b = np.array([sum(r[1] for r in top), sum(r[2] for r in top)]) / len(top)
+            upwind = -self._wind_mean if np.any(self._wind_mean) else -self._heading_or_x()
+            tail = float(np.mean(self._recent)) if self._recent else 0.0
+            tail_ratio = tail / self._psi_max if self._psi_max > 0.0 else 0.0
+            return self._refiner.next_point(p, b, upwind, tail_ratio)
         prev = self._prev_leg_mean
         self._prev_leg_mean = leg_mean
         heading = self._heading if self._heading is not None else random_direction(self._rng)
@@ -229,7 +276,9 @@ class Seeker:
         self._seek_steps += 1
         if self.planner == "isa-lmls":
             h = np.array(self.lmap.most_probable())
-            move = integrated_move(ctx, h, pc.epsilon, pc.isa_pull, self._rng)
+            move = integrated_move(
+                ctx, h, pc.epsilon, pc.isa_pull, self._rng, self._leg_upwind, pc.upwind_pull
+            )
             psi_norm = normalised_leg_mean(leg_mean, self._psi_max, pc.step_cap)
             step = move.direction * integrated_step_m(pc.gamma_m, psi_norm)
             step = step + deviation(pc.beta_m, self._rng)  # + β (eqs. 27–28)

@@ -55,11 +55,20 @@ def integrated_move(
     epsilon: float,
     pull: float,
     rng: np.random.Generator,
+    upwind: Vec | None = None,
+    upwind_pull: float = 0.0,
 ) -> Move:
-    """Fig. 7's choice: ISA heading θ''_k (eq. 28) or the heuristic direction (eq. 27)."""
+    """Fig. 7's choice: ISA heading θ''_k (eq. 28) or the heuristic direction (eq. 27).
+
+    θ''_k leans towards the best reading (weight ``pull``) and, when the last leg was in
+    the plume, upwind (``upwind``: minus the leg's mean wind, weight ``upwind_pull``).
+    """
     lam = float(rng.uniform())
     if keeps_direction(ctx.delta_psi, epsilon, ctx.temperature, lam):
-        return Move(pull_towards(ctx.heading, ctx.position, ctx.best_xy, pull), "keep")
+        heading = ctx.heading
+        if upwind is not None and upwind_pull > 0.0:
+            heading = unit(heading + upwind_pull * upwind, fallback=upwind)
+        return Move(pull_towards(heading, ctx.position, ctx.best_xy, pull), "keep")
     return Move(unit(heuristic_xy - ctx.position, fallback=ctx.heading), "heuristic")
 
 

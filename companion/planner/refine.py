@@ -1,0 +1,123 @@
+"""The end of the search: passes over the source estimate (our addition to Fig. 7).
+
+The paper's estimate is the centroid of the three highest readings, so the UAV must
+fly right over the source. Once a very high reading is found (``refine_reading``), the
+integrated planner flies passes over the current estimate b, alternating two kinds,
+each after a reposition leg to its start:
+
+    across the wind:  b − n H  →  b + n H          (n ⊥ the mean wind, H = refine_half_m)
+    upwind:           b − u B  →  b + u A          (u = −wind direction, B = H, A = γ)
+
+A pass samples the reading profile along a line through b; a higher reading on it
+moves b. Across-wind passes centre b on the plume's axis, upwind passes climb the axis
+to its end at the source, where the reading collapses (nothing is upwind of a source).
+The search ends when a full pair of passes moved b less than ``refine_settle_m`` and
+the upwind pass ended in clean air (its last readings below ``refine_collapse`` times
+the highest reading: the plume ends there, so b is its upwind end, the source), or
+after ``refine_max_passes``. Every waypoint keeps the rules: at least γ from the UAV
+and inside the geofence (a pass that would leave the fence is shortened; one shorter
+than γ is turned in 45° steps).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from companion.planner.geofence import Geofence, Vec, rotate, unit
+
+
+class CrossingRefiner:
+    """Hands out reposition and pass waypoints over the moving estimate b."""
+
+    def __init__(
+        self,
+        fence: Geofence,
+        gamma_m: float,
+        half_m: float,
+        max_passes: int,
+        settle_m: float,
+        collapse: float,
+    ) -> None:
+        if half_m <= 0.0:
+            raise ValueError("refine_half_m must be > 0")
+        self.fence = fence
+        self.gamma_m = gamma_m
+        self.half_m = half_m
+        self.max_passes = max_passes
+        self.settle_m = settle_m
+        self.collapse = collapse
+        self.passes = 0
+        self.settled = False
+        self._pending_end: Vec | None = None  # the pass's end, after its reposition leg
+        self._b_at_pair_start: Vec | None = None
+        self._next_kind = "across"
+
+    @property
+    def done(self) -> bool:
+        return self.settled or self.passes >= self.max_passes
+
+    def next_point(
+        self, position: Vec, estimate: Vec, upwind: Vec, tail_ratio: float
+    ) -> Vec | None:
+        """The next waypoint, or None when the refinement is over.
+
+        ``estimate`` is b (the three best readings' centroid), ``upwind`` a unit vector
+        against the mean wind, ``tail_ratio`` the mean of the last readings of the leg
+        just flown over the highest reading so far.
+        """
+        if self._pending_end is not None:
+            end = self._pending_end  # the reposition leg is flown: now the pass
+            self._pending_end = None
+            self.passes += 1
+            return end
+        if self._b_at_pair_start is None:
+            self._b_at_pair_start = estimate.copy()
+        elif self._next_kind == "across":  # a pair of passes just ended
+            moved = float(np.hypot(*(estimate - self._b_at_pair_start)))
+            self._b_at_pair_start = estimate.copy()
+            if moved < self.settle_m and tail_ratio < self.collapse:
+                self.settled = True
+        if self.done:
+            return None
+        u = unit(upwind)
+        if self._next_kind == "across":
+            d = rotate(u, math.pi / 2.0)
+            behind, ahead = self.half_m, self.half_m
+            self._next_kind = "upwind"
+        else:
+            d = u
+            behind, ahead = self.half_m, self.gamma_m
+            self._next_kind = "across"
+        start, end = self._pass(position, estimate, d, behind, ahead)
+        if float(np.hypot(*(start - position))) >= self.gamma_m * (1.0 - 1e-9):
+            self._pending_end = end
+            return start
+        self.passes += 1
+        return end  # the UAV is at the pass's start already: fly the pass now
+
+    def _pass(
+        self, position: Vec, b: Vec, d: Vec, behind_m: float, ahead_m: float
+    ) -> tuple[Vec, Vec]:
+        """(start, end) of a pass through b along d (start behind b, end ahead of it).
+
+        A pass across the wind may run either way (the start is its nearer end). If the
+        pass does not fit in the fence with a length of at least γ, d is turned by 45°
+        steps; if the start is closer than γ to the UAV, the pass starts at the UAV.
+        """
+        b = self.fence.clamp(b)
+        symmetric = behind_m == ahead_m
+        for turn in range(8):
+            dd = rotate(d, (1 if turn % 2 else -1) * ((turn + 1) // 2) * math.pi / 4.0)
+            ahead = min(ahead_m, self.fence.room_m(b, dd))
+            behind = min(behind_m, self.fence.room_m(b, -dd))
+            if ahead + behind < self.gamma_m:
+                continue
+            start, end = b - dd * behind, b + dd * ahead
+            if symmetric and np.hypot(*(end - position)) < np.hypot(*(start - position)):
+                start, end = end, start
+            if float(np.hypot(*(end - position))) >= self.gamma_m:
+                return start, end
+        end = self.fence.place(position, b - position, self.gamma_m, self.gamma_m)
+        return position, end

@@ -62,6 +62,8 @@ log = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
+LINK_GAP_S = 0.5  # wall: telemetry this late counts as a link gap (mode changes it explains)
+
 SensorFactory = Callable[[object], tuple[GasSensor, WindSensor]]
 
 
@@ -117,6 +119,7 @@ class MissionRunner:
         self._mode_confirmed = False
         self._engaged_wall_s = 0.0
         self._pilot_since_wall_s = 0.0
+        self._last_gap_wall_s = -math.inf  # last time telemetry paused for > LINK_GAP_S
         self._watch_sensors = False
         self._carrot: tuple[float, float] = (cfg.arena.start_x_m, cfg.arena.start_y_m)
         self._last_gas_t_s = -math.inf
@@ -473,6 +476,8 @@ class MissionRunner:
                 await self._engage_offboard()
         if link_bad:
             return
+        if self.vehicle.link_age_s() > LINK_GAP_S:
+            self._last_gap_wall_s = wall
 
         # -- the autopilot left OFFBOARD, or a pilot took over: never fight the pilot
         if self._offboard_engaged:
@@ -480,7 +485,13 @@ class MissionRunner:
                 self._mode_confirmed = True
             elif self._mode_confirmed or wall - self._engaged_wall_s > fs.mode_grace_s:
                 self._offboard_engaged = False
-                if fs.resume_after_pilot:
+                if wall - self._last_gap_wall_s < fs.mode_grace_s:
+                    # A short link gap, shorter than heartbeat_loss_s, starved the
+                    # autopilot of setpoints and it fell back (PX4: POSCTL); it was not a
+                    # pilot, so fly on: a fresh setpoint and OFFBOARD again.
+                    self._failsafe("link", "reenter_offboard", mode=s.flight_mode)
+                    await self._engage_offboard()
+                elif fs.resume_after_pilot:
                     self.paused.add("pilot")
                     self._pilot_since_wall_s = wall
                     self._failsafe("mode", "stop_commanding_wait", mode=s.flight_mode)

@@ -94,6 +94,7 @@ class SitlAutopilot:
         self._started = False
         self._last_key: tuple[Any, ...] = ()
         self._sim_last_s = 0.0
+        self._peers_seen: set[tuple[int, int, int]] = set()
         self.statustexts: list[tuple[float, int, str]] = []
         # Built by _setup() in start():
         self.clock: SimClock
@@ -381,6 +382,11 @@ class SitlAutopilot:
 
     def _on_message_factory(self, handler: MessageHandler) -> Any:
         def on_message(msg: Any, link: UdpLink, addr: Address) -> None:
+            peer = (id(link), msg.get_srcSystem(), msg.get_srcComponent())
+            if peer not in self._peers_seen and msg.get_type() == "HEARTBEAT":
+                # A new client: PX4 publishes the EKF origin once it is known ("on change").
+                self._peers_seen.add(peer)
+                link.send(self.telemetry.build("GPS_GLOBAL_ORIGIN"))
             handler.handle(msg, link, addr)
             self._check_state_change()
         return on_message

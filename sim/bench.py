@@ -1,0 +1,234 @@
+"""Monte Carlo over scenarios × planners × winds with the batch simulator.
+
+Trial ``i`` of every (scenario, planner, wind) cell uses seed ``first_seed + i``, so the
+planners meet the very same worlds. ``workers > 1`` runs the trials in that many
+processes (spawned, so nothing of the parent's state leaks in); each trial depends only
+on (config, scenario, planner, wind, seed), and results are put back in trial order, so
+the rows are identical to ``workers = 1``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import functools
+import math
+import multiprocessing
+import statistics
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from companion.config import Config
+from companion.errors import ConfigError
+from companion.seeker import PLANNER_NAMES
+from companion.summary import UtilityWeights
+from sim.batch import run_mission
+from sim.scenarios import SCENARIO_NAMES, WIND_KINDS, make_scenario
+
+TRIAL_FIELDS = (
+    "seed",
+    "error_m",
+    "success",
+    "time_s",
+    "waypoints",
+    "path_m",
+    "battery_left",
+    "mean_reading",
+    "utility",
+    "final_distance_m",
+    "time_to_localize_s",
+    "stop_reason",
+)
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class Trial:
+    scenario: str
+    planner: str
+    wind: str | None  # None: the scenario's own wind
+    seed: int
+
+
+def check_names(scenarios: Sequence[str], planners: Sequence[str], winds: Sequence[str]) -> None:
+    """ConfigError naming the first unknown scenario, planner or wind kind."""
+    for kind, names, known in (
+        ("scenario", scenarios, SCENARIO_NAMES),
+        ("planner", planners, PLANNER_NAMES),
+        ("wind", winds, WIND_KINDS),
+    ):
+        for name in names:
+            if name not in known:
+                raise ConfigError(f"unknown {kind} {name!r} (expected one of {', '.join(known)})")
+
+
+def make_trials(
+    scenarios: Sequence[str],
+    planners: Sequence[str],
+    winds: Sequence[str | None],
+    trials: int,
+    first_seed: int = 0,
+) -> list[Trial]:
+    if trials < 1:
+        raise ConfigError(f"--trials must be at least 1 (got {trials})")
+    return [
+        Trial(s, p, w, first_seed + i)
+        for s in scenarios
+        for p in planners
+        for w in winds
+        for i in range(trials)
+    ]
+
+
+def run_trial(cfg: Config, trial: Trial) -> dict[str, Any]:
+    """One mission; the per-trial record (``TRIAL_FIELDS`` plus the resolved wind)."""
+    scenario = make_scenario(cfg, trial.scenario, trial.seed, trial.wind)
+    summary = run_mission(cfg, scenario, trial.planner)
+    record = {key: summary.get(key) for key in TRIAL_FIELDS}
+    record["wind"] = scenario.wind_kind
+    return record
+
+
+def _run_in_worker(cfg: Config, trial: Trial) -> dict[str, Any]:
+    """A trial in a worker process (the config arrives pickled with the task)."""
+    return run_trial(cfg, trial)
+
+
+def run_trials(
+    cfg: Config, trials: Sequence[Trial], workers: int = 1, progress: Progress | None = None
+) -> list[dict[str, Any]]:
+    """All trials, in order; ``workers`` processes (1: in this process)."""
+    if workers < 1:
+        raise ConfigError(f"--workers must be at least 1 (got {workers})")
+    results: list[dict[str, Any]] = []
+    if workers == 1 or len(trials) <= 1:
+        for trial in trials:
+            results.append(run_trial(cfg, trial))
+            if progress is not None:
+                progress(len(results), len(trials))
+        return results
+    ctx = multiprocessing.get_context("spawn")
+    task = functools.partial(_run_in_worker, cfg)
+    chunk = max(1, len(trials) // (8 * workers))
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        for record in pool.map(task, trials, chunksize=chunk):
+            results.append(record)
+            if progress is not None:
+                progress(len(results), len(trials))
+    return results
+
+
+def _median(values: list[float]) -> float | None:
+    return float(statistics.median(values)) if values else None
+
+
+def _quantile(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    pos = q * (len(ordered) - 1)  # linear interpolation between order statistics
+    lo, hi = math.floor(pos), math.ceil(pos)
+    return float(ordered[lo] + (ordered[hi] - ordered[lo]) * (pos - lo))
+
+
+def _mean(values: list[float]) -> float | None:
+    return float(statistics.fmean(values)) if values else None
+
+
+def aggregate(trials: Sequence[Trial], records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (scenario, planner, wind) in first-seen order, DESIGN.md's fields."""
+    cells: dict[tuple[str, str, str | None], list[dict[str, Any]]] = {}
+    for trial, record in zip(trials, records, strict=True):
+        cells.setdefault((trial.scenario, trial.planner, trial.wind), []).append(record)
+    rows = []
+    for (scenario, planner, _), recs in cells.items():
+
+        def col(key: str, recs: list[dict[str, Any]] = recs) -> list[float]:
+            return [float(r[key]) for r in recs if r.get(key) is not None]
+
+        successes = [bool(r["success"]) for r in recs if r.get("success") is not None]
+        rows.append(
+            {
+                "scenario": scenario,
+                "planner": planner,
+                "wind": recs[0]["wind"],
+                "trials": len(recs),
+                "success_rate": sum(successes) / len(successes) if successes else None,
+                "median_error_m": _median(col("error_m")),
+                "p90_error_m": _quantile(col("error_m"), 0.9),
+                "median_time_s": _median(col("time_s")),
+                "median_waypoints": _median(col("waypoints")),
+                "mean_battery_left": _mean(col("battery_left")),
+                "mean_utility": _mean(col("utility")),
+                "median_time_to_localize_s": _median(col("time_to_localize_s")),
+                "trials_detail": list(recs),
+            }
+        )
+    return rows
+
+
+def bench_document(rows: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any]:
+    """The ``--json`` document: ``{"rows": [...], ...}`` with the utility weights stated."""
+    weights = UtilityWeights()
+    return {
+        "rows": rows,
+        "utility": weights.describe(),
+        "utility_weights": weights.to_record(),
+        **meta,
+    }
+
+
+TABLE_COLUMNS = (
+    ("scenario", "scenario", "{}"),
+    ("planner", "planner", "{}"),
+    ("wind", "wind", "{}"),
+    ("trials", "trials", "{}"),
+    ("success_rate", "success", "{:.0%}"),
+    ("median_error_m", "med err m", "{:.3f}"),
+    ("p90_error_m", "p90 err m", "{:.3f}"),
+    ("median_time_s", "med time s", "{:.1f}"),
+    ("median_waypoints", "med wps", "{:.0f}"),
+    ("mean_battery_left", "battery", "{:.3f}"),
+    ("mean_utility", "utility", "{:.3f}"),
+)
+
+
+def table_cells(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    header = [title for _, title, _ in TABLE_COLUMNS]
+    body = [
+        ["-" if r.get(key) is None else fmt.format(r[key]) for key, _, fmt in TABLE_COLUMNS]
+        for r in rows
+    ]
+    return header, body
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """A fixed-width table for the terminal."""
+    header, body = table_cells(rows)
+    widths = [max(len(h), *(len(line[i]) for line in body)) for i, h in enumerate(header)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(c.ljust(w) for c, w in zip(line, widths, strict=True)) for line in body]
+    return "\n".join(lines)
+
+
+def write_tables(rows: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    """Markdown and CSV tables (used when the report's bench plots are unavailable)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    header, body = table_cells(rows)
+    md = out_dir / "bench_table.md"
+    md.write_text(
+        "| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
+        + "".join("| " + " | ".join(line) + " |\n" for line in body),
+        encoding="utf-8",
+    )  # fmt: skip
+    path_csv = out_dir / "bench_table.csv"
+    with open(path_csv, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow([key for key, _, _ in TABLE_COLUMNS])
+        for r in rows:
+            writer.writerow([r.get(key) for key, _, _ in TABLE_COLUMNS])
+    return [md, path_csv]

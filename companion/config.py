@@ -101,6 +101,8 @@ class BatteryConfig(_Model):
 
 
 class MavlinkSensorConfig(_Model):
+    """``"mavlink"`` sensors: gas from NAMED_VALUE_FLOAT or DEBUG_VECT, wind from WIND_COV."""
+
     gas_message: Literal["NAMED_VALUE_FLOAT", "DEBUG_VECT"] = "NAMED_VALUE_FLOAT"
     gas_name: str = Field("GAS", min_length=1, max_length=10)
     gas_field: Literal["value", "x", "y", "z"] = "value"
@@ -112,6 +114,8 @@ class MavlinkSensorConfig(_Model):
 
 
 class SerialPortConfig(_Model):
+    """One line-oriented ASCII instrument on a serial port (a ``"serial"`` sensor)."""
+
     port: str = "/dev/ttyUSB0"
     baud: int = Field(9600, gt=0)
     separator: str = Field(",", description="field separator; empty string = whitespace")
@@ -125,6 +129,8 @@ class SerialPortConfig(_Model):
 
 
 class SensorsConfig(_Model):
+    """Which gas and wind sensors fly (companion/sensors) and when a reading is too old."""
+
     gas: Literal["virtual", "mavlink", "serial"] = "virtual"
     wind: Literal["virtual", "mavlink", "serial", "constant"] = "virtual"
     sample_rate_hz: float = Field(2.0, gt=0.0, le=50.0)

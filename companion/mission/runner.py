@@ -120,6 +120,7 @@ class MissionRunner:
         self._engaged_wall_s = 0.0
         self._pilot_since_wall_s = 0.0
         self._last_gap_wall_s = -math.inf  # last time telemetry paused for > LINK_GAP_S
+        self._sensor_grace_until_s = -math.inf  # after a link gap the sensors catch up first
         self._watch_sensors = False
         self._carrot: tuple[float, float] = (cfg.arena.start_x_m, cfg.arena.start_y_m)
         self._last_gas_t_s = -math.inf
@@ -335,7 +336,8 @@ class MissionRunner:
         while True:
             await self._step()
             now = self._t()
-            dt_s, last_t = max(0.0, now - last_t), now
+            # A jump of mission time (a link gap) must not fling the carrot ahead.
+            dt_s, last_t = min(max(0.0, now - last_t), 4.0 * self._tick_s), now
             if self.paused:
                 continue  # the carrot stays put: the vehicle holds
             self._maybe_sample(now)
@@ -472,6 +474,8 @@ class MissionRunner:
                 self._failsafe("link", "land")
                 raise EndMission(Ending(Status.ABORTED, "link_lost", EndAction.LAND))
             self._failsafe("link", "resume", mode=s.flight_mode)
+            # Mission time jumped over the gap: give the sensors one staleness period.
+            self._sensor_grace_until_s = now + self.cfg.sensors.stale_after_s
             if self._offboard_engaged and "pilot" not in self.paused:
                 await self._engage_offboard()
         if link_bad:
@@ -546,7 +550,7 @@ class MissionRunner:
                 raise EndMission(Ending(Status.ABORTED, "geofence", EndAction.LAND))
 
         # -- gas sensor stale or NaN (mission time)
-        if self._watch_sensors and self.gas is not None:
+        if self._watch_sensors and self.gas is not None and now >= self._sensor_grace_until_s:
             fresh = self.gas.latest(now, self.cfg.sensors.stale_after_s) is not None
             edge = self.sensor_watch.update(not fresh, now)
             if edge is Edge.ENTERED:

@@ -1,0 +1,185 @@
+"""Each companion-side failsafe against the stand-in's fault injection (real mavsdk, 5x).
+
+The missions are short (a few waypoints of the survey) so that the faults, injected live
+once the mission reaches a phase, decide how the flight ends.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import pytest
+
+from companion.config import Config
+from companion.mission.phases import Phase
+from companion.mission.runner import MissionRunner
+from sim.sitl import SitlThread
+from tests.integration.sitl_flight import fly, inject, wait_for, wait_phase
+
+pytestmark = pytest.mark.integration
+
+
+def short(cfg: Config, waypoints: int = 3, **sections: dict[str, object]) -> Config:
+    return cfg.with_overrides(planner={"waypoint_budget": waypoints}, **sections)
+
+
+def landed(flight: object) -> bool:
+    after = flight.after  # type: ignore[attr-defined]
+    return bool(after.landed_state == "ON_GROUND" and not after.armed)
+
+
+def test_a_cut_link_pauses_the_mission_and_it_resumes_when_the_link_is_back(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def cut(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "cut", duration_s=25.0)  # 5 s of wall time at 5x
+
+    flight = fly(short(qball, 3), tmp_path, during=cut)
+    assert flight.actions("link")[:2] == ["pause", "resume"]
+    assert flight.summary["status"] == "completed"
+    assert flight.summary["waypoints"] == 3
+    assert landed(flight)
+
+
+def test_a_cut_link_lands_when_the_config_says_land(qball: Config, tmp_path: Path) -> None:
+    async def cut(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "cut", duration_s=25.0)
+
+    cfg = short(qball, 6, failsafe={"heartbeat_action": "land"})
+    flight = fly(cfg, tmp_path, during=cut)
+    assert flight.actions("link") == ["pause", "land"]
+    assert flight.summary["status"] == "aborted"
+    assert flight.summary["stop_reason"] == "link_lost"
+    assert landed(flight)
+
+
+def test_offboard_refused_a_few_times_is_retried_and_the_mission_flies(
+    qball: Config, tmp_path: Path
+) -> None:
+    flight = fly(short(qball, 1), tmp_path, faults="reject_offboard=2,reject_arm=1")
+    commands = flight.failsafes("command")
+    assert [(r["command"], r["action"]) for r in commands] == [
+        ("arm", "retry"), ("offboard start", "retry"), ("offboard start", "retry")]
+    assert flight.summary["status"] == "completed"
+    assert landed(flight)
+
+
+def test_offboard_refused_for_good_aborts_cleanly_and_lands(
+    qball: Config, tmp_path: Path
+) -> None:
+    flight = fly(short(qball, 3), tmp_path, faults="reject_offboard=50")
+    retries = qball.vehicle.command_retries
+    assert flight.actions("command") == ["retry"] * retries + ["abort"]
+    assert flight.summary["status"] == "aborted"
+    assert flight.summary["stop_reason"] == "offboard_refused"
+    assert "survey" not in flight.phases()
+    assert landed(flight)
+
+
+def test_arm_refused_for_good_aborts_on_the_ground(qball: Config, tmp_path: Path) -> None:
+    flight = fly(short(qball, 3), tmp_path, faults="reject_arm=50")
+    assert flight.actions("command")[-1] == "abort"
+    assert flight.summary["stop_reason"] == "arm_refused"
+    assert "survey" not in flight.phases()
+    assert flight.after.landed_state == "ON_GROUND" and not flight.after.armed
+    assert flight.result.exit_code == 1
+
+
+def test_low_battery_finishes_the_mission_and_lands(qball: Config, tmp_path: Path) -> None:
+    async def drain(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "battery_low")
+
+    flight = fly(short(qball, 8), tmp_path, during=drain)
+    assert flight.actions("battery") == ["finish_and_land"]
+    assert flight.summary["stop_reason"] == "low_battery"
+    assert flight.summary["waypoints"] < 8
+    assert flight.phases()[-2:] == ["finish", "land"]
+    assert flight.summary["estimate"]["x"] is not None
+    assert landed(flight)
+
+
+def test_a_pilot_taking_over_is_never_fought(qball: Config, tmp_path: Path) -> None:
+    async def take_over(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "pilot_takeover", mode="POSCTL")
+
+    flight = fly(short(qball, 8), tmp_path, during=take_over)
+    assert flight.actions("mode") == ["stop_commanding"]
+    assert flight.summary["status"] == "aborted"
+    assert flight.summary["end_action"] == "none"
+    assert flight.after.mode == "POSCTL"  # still the pilot's mode: no HOLD, no LAND from us
+    assert flight.after.armed
+
+
+def test_a_pilot_handing_back_lets_the_mission_resume_when_allowed(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def take_over_and_back(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "pilot_takeover", mode="POSCTL")
+        await wait_for(lambda: "pilot" in runner.paused, 10.0, "the pause for the pilot")
+        await inject(sitl, "pilot_takeover", mode="HOLD")
+
+    cfg = short(qball, 3, failsafe={"resume_after_pilot": True})
+    flight = fly(cfg, tmp_path, during=take_over_and_back)
+    assert flight.actions("mode") == ["stop_commanding_wait", "resume"]
+    assert flight.summary["status"] == "completed"
+    assert landed(flight)
+
+
+def test_gas_dropout_holds_then_finishes_and_lands_after_the_timeout(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def drop(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "gas_dropout")  # for good
+
+    cfg = short(qball, 8, sensors={"gas": "mavlink"})
+    flight = fly(cfg, tmp_path, during=drop)
+    assert flight.actions("sensor") == ["hold", "finish_and_land"]
+    assert flight.summary["stop_reason"] == "sensor_timeout"
+    assert landed(flight)
+
+
+def test_nan_gas_readings_hold_the_vehicle_until_they_are_valid_again(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def nan(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "gas_nan", duration_s=6.0)  # > stale_after_s, < sensor_timeout_s
+
+    cfg = short(qball, 2, sensors={"gas": "mavlink"})
+    flight = fly(cfg, tmp_path, during=nan)
+    assert flight.actions("sensor") == ["hold", "resume"]
+    assert flight.summary["gas_sensor"]["rejected_nan"] > 0
+    assert all(r["reading"] is not None for r in flight.records if r["type"] == "sample")
+    assert flight.summary["status"] == "completed"
+
+
+def test_a_position_outside_the_fence_brings_the_vehicle_back_inside(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def glitch(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "glitch", north_m=-1.6)  # the estimate jumps out past x = 0
+
+    flight = fly(short(qball, 3), tmp_path, during=glitch)
+    assert flight.actions("geofence")[:2] == ["return_inside", "resume"]
+    assert flight.summary["status"] == "completed"
+
+
+def test_sigusr1_is_an_emergency_stop_that_lands(qball: Config, tmp_path: Path) -> None:
+    async def emergency(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        os.kill(os.getpid(), signal.SIGUSR1)
+
+    flight = fly(short(qball, 8), tmp_path, during=emergency, handle_signals=True)
+    assert flight.actions("signal") == ["emergency_stop"]
+    assert flight.summary["stop_reason"] == "sigusr1"
+    assert flight.phases()[-2:] == ["finish", "land"]
+    assert landed(flight)

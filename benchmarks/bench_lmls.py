@@ -16,34 +16,43 @@ history's bytes and the tracemalloc peak of 20 more updates.
 
 from __future__ import annotations
 
-import argparse
-import json
-import statistics
-import time
-import tracemalloc
+import os
 
-import numpy as np
+# One BLAS thread unless the caller says otherwise (set before numpy loads): the
+# matrices here are small, and on a busy 2-core companion computer OpenBLAS's threads
+# made the detection update's matrix product 5x slower (docs/benchmarks/lmls.md).
+BLAS_THREADS = os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", BLAS_THREADS)
 
-from companion.config import EstimatorConfig, default_config_path, load_config
-from companion.estimator import LikelihoodMap
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+import tracemalloc  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from companion.config import EstimatorConfig, default_config_path, load_config  # noqa: E402
+from companion.estimator import LikelihoodMap  # noqa: E402
 
 SPEED_MPS = 0.15
 RATE_HZ = 2.0
-WIND_MEAN_MPS = (0.05, 0.0)
+WIND_MEAN_MPS = 0.05  # towards +x
 WIND_STD_MPS = 0.02
 WIND_TAU_S = 10.0
 DETECT_SHARE = 0.1
 
 
 def synthetic_flight(
-    n: int, extent_m: float, rng: np.random.Generator
+    n: int, extent_m: float, rng: np.random.Generator, wind_mean_mps: tuple[float, float]
 ) -> list[tuple[float, float, float, float, float, bool]]:
     """(t, x, y, u, v, detection) for ``n`` samples; see the module docstring."""
     dt = 1.0 / RATE_HZ
     out = []
     pos = np.array([extent_m / 2, extent_m / 2])
     goal = rng.uniform(0.1 * extent_m, 0.9 * extent_m, 2)
-    wind = np.array(WIND_MEAN_MPS, dtype=float)
+    mean = np.array(wind_mean_mps, dtype=float)
+    wind = mean.copy()
     a = np.exp(-dt / WIND_TAU_S)
     for k in range(n):
         step = goal - pos
@@ -52,11 +61,8 @@ def synthetic_flight(
             goal = rng.uniform(0.1 * extent_m, 0.9 * extent_m, 2)
         else:
             pos = pos + step / dist * SPEED_MPS * dt
-        wind = (
-            WIND_MEAN_MPS
-            + a * (wind - WIND_MEAN_MPS)
-            + np.sqrt(1 - a * a) * WIND_STD_MPS * rng.standard_normal(2)
-        )
+        # Ornstein-Uhlenbeck step per axis around the mean wind
+        wind = mean + a * (wind - mean) + np.sqrt(1 - a * a) * WIND_STD_MPS * rng.standard_normal(2)
         out.append(
             (
                 k * dt,
@@ -70,10 +76,12 @@ def synthetic_flight(
     return out
 
 
-def run_case(cfg: EstimatorConfig, cells: int, samples: int, seed: int) -> dict[str, object]:
+def run_case(
+    cfg: EstimatorConfig, cells: int, samples: int, seed: int, wind_mps: float
+) -> dict[str, object]:
     extent = cells * cfg.cell_m
     rng = np.random.default_rng(seed)
-    flight = synthetic_flight(samples + 20, extent, rng)
+    flight = synthetic_flight(samples + 20, extent, rng, (wind_mps, 0.0))
     lmap = LikelihoodMap(cfg, (0.0, extent, 0.0, extent))
     timed_from = max(0, samples - 500)
     all_ms: list[float] = []
@@ -103,8 +111,12 @@ def run_case(cfg: EstimatorConfig, cells: int, samples: int, seed: int) -> dict[
         "tracemalloc_peak_bytes": peak,
         "map_sum": float(lmap.p.sum()),
         "rate_hz": RATE_HZ,
-        "wind_mean_mps": list(WIND_MEAN_MPS),
+        "wind_mean_mps": [wind_mps, 0.0],
         "window_s": cfg.history_window_s,
+        "thin_after_s": cfg.thin_after_s,
+        "thin_factor": cfg.thin_factor,
+        "history_releases": lmap.history_releases,
+        "blas_threads": BLAS_THREADS,
     }
 
 
@@ -114,11 +126,12 @@ def main() -> int:
     parser.add_argument("--grids", default="20,100,200", help="cells per side, comma-separated")
     parser.add_argument("--samples", default="1000,3000,10000", help="flight lengths")
     parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--wind-mps", type=float, default=WIND_MEAN_MPS, help="mean wind, +x")
     args = parser.parse_args()
     cfg = load_config(default_config_path()).estimator
     for cells in (int(c) for c in args.grids.split(",")):
         for samples in (int(s) for s in args.samples.split(",")):
-            row = run_case(cfg, cells, samples, args.seed)
+            row = run_case(cfg, cells, samples, args.seed, args.wind_mps)
             if args.json:
                 print(json.dumps(row), flush=True)
             else:

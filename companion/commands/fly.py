@@ -55,9 +55,13 @@ def run(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir if args.log_dir else cfg.logging.log_dir)
     route_mavsdk_logs()
     notifier = _notifier()
-    result = asyncio.run(
-        fly_mission(cfg, log_dir=log_dir, scenario_name=args.scenario, notifier=notifier)
-    )
+    try:
+        result = asyncio.run(
+            fly_mission(cfg, log_dir=log_dir, scenario_name=args.scenario, notifier=notifier)
+        )
+    finally:
+        if notifier is not None:
+            notifier.close()
     if args.json:
         print(json.dumps(result.summary, allow_nan=False, default=float))
     else:

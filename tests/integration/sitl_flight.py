@@ -83,6 +83,7 @@ def fly(
     faults: str = "",
     during: During | None = None,
     handle_signals: bool = False,
+    notifier: Any = None,
 ) -> Flight:
     """One whole flight against a fresh stand-in; see the module docstring."""
     route_mavsdk_logs()  # mavsdk's C++ lines into logging, not onto stderr
@@ -98,7 +99,7 @@ def fly(
         async def main() -> FlightResult:
             flight = asyncio.ensure_future(fly_mission(
                 flight_cfg, log_dir=log_dir, scenario_name=scenario,
-                handle_signals=handle_signals, on_runner=runners.append,
+                handle_signals=handle_signals, on_runner=runners.append, notifier=notifier,
             ))
             helper = None
             if during is not None:

@@ -22,7 +22,10 @@ pytestmark = pytest.mark.integration
 
 
 def short(cfg: Config, waypoints: int = 3, **sections: dict[str, object]) -> Config:
-    return cfg.with_overrides(planner={"waypoint_budget": waypoints}, **sections)
+    """A mission of a few waypoints; refused commands retried 0.2 s apart (saves time)."""
+    vehicle = {"command_retry_interval_s": 0.2, **sections.pop("vehicle", {})}
+    return cfg.with_overrides(planner={"waypoint_budget": waypoints}, vehicle=vehicle,
+                              **sections)
 
 
 def landed(flight: object) -> bool:

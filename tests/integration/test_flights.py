@@ -30,3 +30,18 @@ def test_the_experiment_is_flown_and_the_source_found(
     assert s["loop_lag_p50_ms"] is not None and s["loop_lag_p99_ms"] is not None
     assert flight.after.landed_state == "ON_GROUND" and not flight.after.armed
     assert not flight.failsafes()
+
+
+def test_an_offboard_climb_takeoff_and_a_hold_finish(qball: Config, tmp_path: Path) -> None:
+    cfg = qball.with_overrides(
+        planner={"waypoint_budget": 1},
+        vehicle={"takeoff": "offboard"},
+        failsafe={"finish_action": "hold"},
+    )
+    flight = fly(cfg, tmp_path)
+    assert flight.summary["status"] == "completed"
+    texts = [r["text"] for r in flight.records if r.get("name") == "autopilot_text"]
+    assert "INFO: Taking off" not in texts  # no NAV_TAKEOFF: it climbed in OFFBOARD
+    assert flight.phases()[-2:] == ["finish", "hold"]
+    assert flight.after.mode == "HOLD" and flight.after.armed
+    assert -flight.after.down_m == pytest.approx(qball.arena.altitude_m, abs=0.1)

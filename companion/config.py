@@ -164,6 +164,9 @@ class EstimatorConfig(_Model):
     thin_factor: int = Field(
         4, ge=1, le=64, description="at most this many old releases per bucket; 1: no thinning"
     )
+    detection_floor: float = Field(
+        0.0, ge=0.0, le=1.0, description="added to beta (eq. 23): false alarms kill no cell"
+    )
     map_log_interval_s: float = Field(2.0, gt=0.0, description="map snapshot in the log every")
 
 

@@ -28,7 +28,9 @@ Choices where the paper is silent (also in docs/benchmarks/lmls.md):
   entry at their mean time and mean ``W`` that counts ``w`` times in eqs. 23–24
   (``release_history.py``). Merged puffs are old and wide, so they overlap almost
   exactly; ``thin_factor = 1`` keeps every release and gives the exact map.
-* ``q`` in eq. 23 cancels in the normalisation of eq. 21, so it is not computed.
+* ``q`` in eq. 23 cancels in the normalisation of eq. 21, so it is not computed, unless
+  ``detection_floor`` > 0 (default 0, the paper's model): then β + floor, so a false alarm
+  (noise, a distractor puff) cannot zero the cells no puff of the history reaches.
 * The map is held as ``log α`` (the product in eq. 24 underflows); a likelihood that is
   zero everywhere (nothing can explain the sample) leaves the map unchanged.
 * The grid tiles the bounds exactly: ``n = round(extent / cell_m)`` cells per axis and
@@ -271,6 +273,9 @@ class LikelihoodMap:
             gx = np.exp(axis_log_gaussians(image_x, self.centers_x, var))
             gy = np.exp(axis_log_gaussians(image_y, self.centers_y, var))
             beta = detection_likelihood(gx, gy, c, w_l)
+            if self.cfg.detection_floor > 0.0:
+                # β = (1/q) Σ_l S (eq. 23) plus the floor: a detection no puff explains
+                beta = beta / float(w_l.sum()) + self.cfg.detection_floor
             with np.errstate(divide="ignore"):
                 return np.log(beta)
         return self._nondetection(image_x, image_y, var, c, w_l)

@@ -100,6 +100,7 @@ class ReferenceLMLS:
                         usable = False
                         continue
                     beta = sum(self.s(q, rel, vs[rel], cell) for rel in ls) / len(ls)  # eq. 23
+                    beta += self.cfg.detection_floor
                     log_like[iy][ix] = math.log(beta) if beta > 0.0 else -math.inf
                 else:
                     log_gamma = 0.0  # eq. 24 in logs

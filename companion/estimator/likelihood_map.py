@@ -210,7 +210,7 @@ class LikelihoodMap:
 
     @property
     def history_len(self) -> int:
-        """Release times currently kept."""
+        """Entries currently kept (a thinned bucket is one entry)."""
         return len(self._history)
 
     @property

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -46,6 +47,10 @@ def _load(name: str) -> object:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # The map updates are small matrix products: a multi-threaded BLAS only fights the
+    # setpoint loop and the other bench workers for the companion board's few cores.
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser, subparsers = build_parser()
     # Only the chosen command's module is imported to add its arguments.

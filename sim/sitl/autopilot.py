@@ -95,6 +95,7 @@ class SitlAutopilot:
         self._last_key: tuple[Any, ...] = ()
         self._sim_last_s = 0.0
         self._peers_seen: set[tuple[int, int, int]] = set()
+        self._stream_errors = 0
         self.statustexts: list[tuple[float, int, str]] = []
         # Built by _setup() in start():
         self.clock: SimClock
@@ -469,10 +470,16 @@ class SitlAutopilot:
             for name, entry in self._streams[id(link)].items():
                 interval, due = entry
                 if due <= now:
-                    msg = built.get(name)
-                    if msg is None:
-                        msg = built[name] = self.telemetry.build(name)
-                    link.send(msg)
+                    try:
+                        msg = built.get(name)
+                        if msg is None:
+                            msg = built[name] = self.telemetry.build(name)
+                        link.send(msg)
+                    except Exception:  # one bad message must not stop the others
+                        self._stream_errors += 1
+                        if self._stream_errors in (1, 10, 100) or self._stream_errors % 1000 == 0:
+                            log.exception("sitl: %s not sent (%d errors)", name,
+                                          self._stream_errors)
                     due += interval
                     if due < now - 3 * interval:  # far behind (a stall): skip, do not burst
                         due = now + interval

@@ -91,6 +91,13 @@ _FLIGHT_SW_VERSION = 0x010F00FF  # 1.15.0 official
 _CAPABILITIES = 59647  # what the PX4 capture reported (0xE8FF)
 
 
+def _clamp(value: float, lo: int, hi: int) -> int:
+    """An integer wire field, saturated to its type's range (NaN -> lo)."""
+    if not math.isfinite(value):
+        return lo if math.isnan(value) else (hi if value > 0 else lo)
+    return max(lo, min(hi, int(value)))
+
+
 def msg_id(name: str) -> int:
     return _MSG_IDS[name]
 
@@ -159,8 +166,9 @@ class TelemetryBuilder:
         health = present if self.cmd.prearm_ok else present & ~SENSOR_PREARM_CHECK
         b = self.battery
         return mavlink.MAVLink_sys_status_message(
-            present, present, health, 250, int(b.voltage_v * 1000), int(b.current_a * 100),
-            round(b.charge * 100), 0, 0, 0, 0, 0, 0,
+            present, present, health, 250, _clamp(b.voltage_v * 1000, 0, 65534),
+            _clamp(b.current_a * 100, -1, 32767), _clamp(round(b.charge * 100), 0, 100),
+            0, 0, 0, 0, 0, 0,
         )
 
     def _system_time(self) -> Any:
@@ -174,7 +182,9 @@ class TelemetryBuilder:
     def _geodetic(self) -> tuple[int, int, int]:
         n, e, d = (float(v) for v in self.dyn.estimate)
         lat, lon, alt = self.origin.to_geodetic(n, e, d)
-        return int(lat * 1e7), int(lon * 1e7), int(alt * 1000)
+        return (_clamp(lat * 1e7, -900_000_000, 900_000_000),
+                _clamp(lon * 1e7, -1_800_000_000, 1_800_000_000),
+                _clamp(alt * 1000, -(2**31), 2**31 - 1))
 
     def _gps_raw_int(self) -> Any:
         v = self.dyn.velocity
@@ -183,7 +193,7 @@ class TelemetryBuilder:
             speed = math.hypot(float(v[0]), float(v[1]))
             cog = int(math.degrees(math.atan2(float(v[1]), float(v[0]))) % 360 * 100)
             return mavlink.MAVLink_gps_raw_int_message(
-                self._usec(), 3, lat, lon, alt, 80, 120, int(speed * 100), cog, 12,
+                self._usec(), 3, lat, lon, alt, 80, 120, _clamp(speed * 100, 0, 65534), cog, 12,
                 alt, 500, 800, 200, 0, 0,
             )
         # Indoors: no GPS receiver fix (PX4 without GPS reports fix type 0).
@@ -237,8 +247,9 @@ class TelemetryBuilder:
 
     def _global_position_int(self) -> Any:
         lat, lon, alt = self._geodetic()
-        rel_mm = int((self.cmd.home_ned[2] - float(self.dyn.estimate[2])) * 1000)
-        vn, ve, vd = (int(float(x) * 100) for x in self.dyn.velocity)
+        rel_mm = _clamp((self.cmd.home_ned[2] - float(self.dyn.estimate[2])) * 1000,
+                        -(2**31), 2**31 - 1)
+        vn, ve, vd = (_clamp(float(x) * 100, -32768, 32767) for x in self.dyn.velocity)
         hdg = int(math.degrees(self.dyn.yaw_rad) % 360.0 * 100) % 36000
         return mavlink.MAVLink_global_position_int_message(
             self._boot_ms(), lat, lon, alt, rel_mm, vn, ve, vd, hdg
@@ -288,7 +299,7 @@ class TelemetryBuilder:
         )
 
     def _distance_sensor(self) -> Any:
-        dist_cm = int(max(0.0, -float(self.dyn.position[2])) * 100) + 2
+        dist_cm = _clamp(max(0.0, -float(self.dyn.position[2])) * 100 + 2, 0, 65535)
         return mavlink.MAVLink_distance_sensor_message(
             self._boot_ms(), 1, 1000, dist_cm, 0, 0, 25, 0, 0.0, 0.0, (0.0, 0.0, 0.0, 0.0), 100
         )
@@ -303,7 +314,7 @@ class TelemetryBuilder:
 
     def _battery_status(self) -> Any:
         b = self.battery
-        cell_mv = int(b.cell_voltage_v * 1000)
+        cell_mv = _clamp(b.cell_voltage_v * 1000, 0, 65534)
         voltages = [cell_mv] * min(b.cells, 10) + [65535] * (10 - min(b.cells, 10))
         if b.charge <= self.cmd.params.get("BAT_CRIT_THR"):
             charge_state = 3  # CRITICAL
@@ -312,8 +323,9 @@ class TelemetryBuilder:
         else:
             charge_state = 1  # OK
         return mavlink.MAVLink_battery_status_message(
-            0, 1, 1, 2500, voltages, int(b.current_a * 100), int(b.consumed_mah), -1,
-            round(b.charge * 100), int(b.time_remaining_s), charge_state,
+            0, 1, 1, 2500, voltages, _clamp(b.current_a * 100, -1, 32767),
+            _clamp(b.consumed_mah, -1, 2**31 - 1), -1, _clamp(round(b.charge * 100), 0, 100),
+            _clamp(b.time_remaining_s, 0, 2**31 - 1), charge_state,
             (0, 0, 0, 0), 0, 0,
         )
 

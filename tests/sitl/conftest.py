@@ -24,7 +24,7 @@ from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-from companion.config import Config, default_config_path, load_config
+from companion.config import Config
 from sim.sitl import SitlAutopilot, SitlOptions
 
 
@@ -129,7 +129,8 @@ async def mavsdk_client(url: str, timeout_s: float = 10.0) -> AsyncIterator[Flye
 
 @pytest.fixture
 def cfg() -> Config:
-    return load_config(default_config_path())
+    """The code defaults (the Qball mission); not config/qball.toml, which peers edit."""
+    return Config()
 
 
 @pytest.fixture

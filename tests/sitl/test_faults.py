@@ -1,0 +1,195 @@
+"""Each injected fault has its effect, as an unmodified mavsdk client sees it."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from typing import Any
+
+import pytest
+from mavsdk.asyncio.plugins.action import ActionError
+from mavsdk.asyncio.plugins.offboard import OffboardError, PositionNedYaw
+from mavsdk.asyncio.plugins.telemetry import FlightMode
+
+from sim.sitl import FaultSpec, SitlThread
+
+K = 5.0  # speed factor of these tests
+
+
+class TimeWorld:
+    """concentration = x + 10 y + t (arena frame, t in s); wind (u, v) = (0.1, -0.05) m/s."""
+
+    def concentration(self, x_m: float, y_m: float, t_s: float) -> float:
+        return x_m + 10.0 * y_m + t_s
+
+    def wind(self, x_m: float, y_m: float, t_s: float) -> tuple[float, float]:
+        return (0.1, -0.05)
+
+
+async def _count_positions(c: Any, seconds: float) -> int:
+    n = 0
+
+    async def count() -> None:
+        nonlocal n
+        async for _ in c.telemetry.subscribe_position_velocity_ned():
+            n += 1
+
+    task = asyncio.create_task(count())
+    await asyncio.sleep(seconds)
+    task.cancel()
+    await asyncio.gather(task, return_exceptions=True)
+    return n
+
+
+def test_link_faults_loss_latency_and_cut(cfg: Any, make_opts: Any, sitl_env: Any) -> None:
+    async def main() -> dict[str, Any]:
+        async with sitl_env.running(cfg, make_opts(cfg, speed_factor=K)) as sitl, \
+                sitl_env.client(sitl.client_url) as c:
+            await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
+            clean = await _count_positions(c, 1.5)
+            sitl.inject("loss", percent=50.0)
+            lossy = await _count_positions(c, 1.5)
+            sitl.inject("loss", percent=0.0)
+            sitl.inject("latency", ms=150.0)
+            t0 = time.monotonic()
+            await c.action.arm()
+            arm_rtt = time.monotonic() - t0
+            sitl.inject("latency", ms=0.0)
+            sitl.inject("cut", duration_s=4.0 * K)  # 4 s of wall time
+            lost = await c.wait_until(c.system.is_connected, lambda x: not x, 3.9)
+            back = await c.wait_until(c.system.is_connected, bool, 4.0)
+            return {"clean": clean, "lossy": lossy, "arm_rtt": arm_rtt, "lost": lost,
+                    "back": back}
+
+    r = asyncio.run(main())
+    assert 0.3 < r["lossy"] / r["clean"] < 0.7
+    assert 0.3 <= r["arm_rtt"] < 1.5
+    assert r["lost"] is False and r["back"] is True
+
+
+def test_gas_and_wind_faults_and_the_arena_frame(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    # Arena x axis points east, (0, 0) at NED (2, -3): arena (1, 1) is NED (1, -2).
+    cfg = cfg.with_overrides(arena={"x_axis_yaw_deg": 90.0, "origin_north_m": 2.0,
+                                    "origin_east_m": -3.0})
+    opts = make_opts(cfg, speed_factor=K, faults=FaultSpec.parse("gas_nan=4:3"))
+
+    async def main() -> dict[str, Any]:
+        async with sitl_env.running(cfg, opts, world=TimeWorld()) as sitl, \
+                sitl_env.client(sitl.client_url) as c:
+            await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
+            rec = sitl_env.Recorder(c, ["NAMED_VALUE_FLOAT", "WIND_COV"])
+            await asyncio.sleep(1.5)  # sim 0..7.5 s: clean, NaN at 4..7
+            phases = {}
+            for fault in ("gas_stuck", "gas_dropout", "wind_missing"):
+                mark = len(rec.messages)
+                sitl.inject(fault, duration_s=0.8 * K)
+                await asyncio.sleep(0.8)
+                phases[fault] = rec.messages[mark:]
+            await asyncio.sleep(0.5)
+            position = await c.position_ned()
+            await rec.close()
+            return {"rec": rec, "phases": phases, "position": position}
+
+    r = asyncio.run(main())
+    gas = r["rec"].of("NAMED_VALUE_FLOAT")
+    assert all(g["name"] == cfg.sensors.mavlink.gas_name for g in gas)
+    clean = [g for g in gas if g["time_boot_ms"] < 3500]
+    # the reading is the world at the vehicle's arena position (1, 1) at simulated time t
+    for g in clean:
+        assert g["value"] == pytest.approx(11.0 + g["time_boot_ms"] / 1000.0, abs=0.02)
+    assert len(clean) >= 8  # 4 Hz of simulated time
+    nan_window = [g for g in gas if 4100 <= g["time_boot_ms"] < 6900]
+    assert nan_window and all(g["value"] is None for g in nan_window)  # NaN -> JSON null
+    stuck = [f["value"] for _, n, f in r["phases"]["gas_stuck"] if n == "NAMED_VALUE_FLOAT"]
+    assert len(stuck) >= 3 and len(set(stuck)) == 1
+    assert not [m for m in r["phases"]["gas_dropout"] if m[1] == "NAMED_VALUE_FLOAT"]
+    assert [m for m in r["phases"]["gas_dropout"] if m[1] == "WIND_COV"]
+    assert not [m for m in r["phases"]["wind_missing"] if m[1] == "WIND_COV"]
+    # wind (u, v) = (0.1, -0.05) along arena (x = east, y = south) is N 0.05, E 0.1
+    wind = r["rec"].of("WIND_COV")[-1]
+    assert (wind["wind_x"], wind["wind_y"]) == pytest.approx((0.05, 0.1), abs=1e-6)
+    north, east, _ = r["position"]
+    assert (north, east) == pytest.approx((1.0, -2.0), abs=0.02)
+
+
+def test_battery_faults_and_arm_rejection(cfg: Any, make_opts: Any, sitl_env: Any) -> None:
+    async def main() -> dict[str, Any]:
+        async with sitl_env.running(cfg, make_opts(cfg, speed_factor=K)) as sitl, \
+                sitl_env.client(sitl.client_url) as c:
+            t = c.telemetry
+            await c.wait_until(t.health_all_ok, bool, 10.0)
+            rec = sitl_env.Recorder(c, ["STATUSTEXT"])
+            sitl.inject("reject_arm", n=1)
+            with pytest.raises(ActionError) as refused:
+                await c.action.arm()
+            await c.action.arm()  # the next one goes through
+            await c.action.disarm()
+            full = (await t.battery()).remaining_percent
+            sitl.inject("drain", factor=300.0)
+            await asyncio.sleep(1.5)
+            drained = (await t.battery()).remaining_percent
+            sitl.inject("drain", factor=1.0)
+            sitl.inject("battery_low")
+            low = await c.wait_until(t.battery, lambda b: b.remaining_percent <= 15.0, 3.0)
+            await asyncio.sleep(0.3)
+            await rec.close()
+            return {"refused": refused.value, "full": full, "drained": drained,
+                    "low": low.remaining_percent, "texts": [m["text"] for m in
+                                                             rec.of("STATUSTEXT")]}
+
+    r = asyncio.run(main())
+    assert "COMMAND_DENIED" in str(r["refused"])
+    assert any(t.startswith("Arming denied") for t in r["texts"])
+    # platform drain 0.0004/s x 300 over 7.5 simulated s: about 90 % gone
+    assert r["full"] > 95.0 and r["drained"] < r["full"] - 50.0
+    assert r["low"] <= 15.0
+    assert any("Low battery" in t for t in r["texts"])
+
+
+def test_flight_faults_offboard_rejection_glitch_and_pilot_takeover(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    """Also runs the stand-in as SitlThread: its own thread and loop, as the app does."""
+    opts = make_opts(cfg, speed_factor=K, vertical_speed_mps=0.3, position_noise_m=0.0,
+                     tracking_jitter_mps=0.0)
+
+    async def fly(sitl: SitlThread, client: Any) -> dict[str, Any]:
+        async with client(sitl.client_url) as c:
+            t = c.telemetry
+            await c.wait_until(t.health_all_ok, bool, 10.0)
+            await c.action.arm()
+            await c.action.takeoff()
+            await c.wait_until(t.flight_mode, lambda m: m == FlightMode.HOLD, 10.0)
+            n, e, d = await c.position_ned()
+            sitl.inject("reject_offboard", n=1)
+            await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+            with pytest.raises(OffboardError) as refused:
+                await c.offboard.start()
+            await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+            await c.offboard.start()
+            await asyncio.sleep(0.5)
+            true_before = sitl.vehicle_state()
+            sitl.inject("glitch", north_m=0.3)
+            jumped = await c.wait_until(c.position_ned, lambda p: p[0] - n > 0.2, 1.0)
+            # the controller flies the estimate back to the target (0.3 m at 0.15 m/s: 2 s+)
+            settled = await c.wait_until(c.position_ned, lambda p: abs(p[0] - n) < 0.02, 4.0)
+            true_after = sitl.vehicle_state()
+            sitl.inject("pilot_takeover", mode="POSCTL")
+            posctl = await c.wait_until(t.flight_mode, lambda m: m == FlightMode.POSCTL, 2.0)
+            await asyncio.sleep(1.0)  # setpoints keep coming; a pilot's choice stands
+            return {"refused": refused.value, "n": n, "jumped": jumped, "settled": settled,
+                    "true_before": true_before, "true_after": true_after, "posctl": posctl,
+                    "mode_later": await t.flight_mode(), "state": sitl.vehicle_state()}
+
+    with SitlThread(cfg, None, opts, world=TimeWorld()) as sitl:
+        r = asyncio.run(fly(sitl, sitl_env.client))
+    assert "COMMAND_DENIED" in str(r["refused"])
+    assert r["jumped"][0] - r["n"] == pytest.approx(0.3, abs=0.06)  # the estimate jumps
+    moved = r["true_after"].north_m - r["true_before"].north_m
+    assert moved == pytest.approx(-0.3, abs=0.03)  # ... by moving the real vehicle
+    assert r["mode_later"] == FlightMode.POSCTL
+    assert r["state"].intended_mode == "POSCTL" and not r["state"].failsafe
+    assert math.isfinite(r["state"].battery_remaining)

@@ -98,7 +98,11 @@ class QballDynamics:
         if not motors_on:
             # Disarmed (or killed): on the ground it sits; in the air it falls.
             self.velocity[:2] = 0.0
-            self.velocity[2] = 0.0 if self.on_ground else min(self.velocity[2] + 9.81 * dt_s, 5.0)
+            if self.on_ground:
+                self.velocity[2] = 0.0
+                self.position[2] = 0.0
+            else:
+                self.velocity[2] = min(self.velocity[2] + 9.81 * dt_s, 5.0)
             self._jitter[:] = 0.0
         else:
             v_cmd = self._velocity_command(target, limits)

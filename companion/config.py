@@ -206,6 +206,7 @@ class PlannerConfig(_Model):
     refine_collapse: float = Field(
         0.25, gt=0.0, le=1.0, description="upwind pass ends in clean air: readings below this x max"
     )
+    refine_settled_pairs: int = Field(1, ge=1, le=20, description="settled pairs in a row to stop")
     wind_tau_s: float = Field(10.0, gt=0.0, description="time constant of the mean wind")
     tail_s: float = Field(0.5, gt=0.0, description="a leg's end: its readings of this last time")
     survey: tuple[tuple[float, float], ...] = Field(

@@ -240,7 +240,7 @@ class Seeker:
             self._heading = unit(p - self._leg_start)
         self._leg_start = p
         self._leg_upwind = (
-            unit(-self._leg_wind) if self._leg_detections and np.any(self._leg_wind) else None
+            unit(-self._wind_mean) if self._leg_detections and np.any(self._wind_mean) else None
         )
         self._leg_sum, self._leg_n, self._leg_detections = 0.0, 0, 0
         self._leg_wind = np.zeros(2)
@@ -252,7 +252,7 @@ class Seeker:
         if refine and self._refiner is None:
             self._refiner = CrossingRefiner(
                 self.fence, pc.gamma_m, pc.refine_half_m, pc.refine_max_passes,
-                pc.refine_settle_m, pc.refine_collapse,
+                pc.refine_settle_m, pc.refine_collapse, pc.refine_settled_pairs,
             )  # fmt: skip
         if self._refiner is not None:
             top = self.tracker.top()

@@ -6,15 +6,18 @@ integrated planner flies passes over the current estimate b, alternating two kin
 each after a reposition leg to its start:
 
     across the wind:  b − n H  →  b + n H          (n ⊥ the mean wind, H = refine_half_m)
-    upwind:           b − u B  →  b + u A          (u = −wind direction, B = H, A = γ)
+    upwind:           b − u H  →  b + u γ          (u = −wind direction)
 
 A pass samples the reading profile along a line through b; a higher reading on it
 moves b. Across-wind passes centre b on the plume's axis, upwind passes climb the axis
 to its end at the source, where the reading collapses (nothing is upwind of a source).
-The search ends when a full pair of passes moved b less than ``refine_settle_m`` and
-the upwind pass ended in clean air (its last readings below ``refine_collapse`` times
-the highest reading: the plume ends there, so b is its upwind end, the source), or
-after ``refine_max_passes``. Every waypoint keeps the rules: at least γ from the UAV
+An upwind pass that ends still in the plume (its last readings at least
+``refine_collapse`` times the highest reading) is followed by a surge, one more γ
+upwind, until the plume ends.
+
+The search ends when ``refine_settled_pairs`` pairs of passes in a row each moved b less
+than ``refine_settle_m`` and ended their upwind pass in clean air, or after
+``refine_max_passes`` passes. Every waypoint keeps the rules: at least γ from the UAV
 and inside the geofence (a pass that would leave the fence is shortened; one shorter
 than γ is turned in 45° steps).
 """
@@ -39,6 +42,7 @@ class CrossingRefiner:
         max_passes: int,
         settle_m: float,
         collapse: float,
+        settled_pairs: int = 1,
     ) -> None:
         if half_m <= 0.0:
             raise ValueError("refine_half_m must be > 0")
@@ -48,6 +52,8 @@ class CrossingRefiner:
         self.max_passes = max_passes
         self.settle_m = settle_m
         self.collapse = collapse
+        self.settled_pairs = settled_pairs
+        self._settled_run = 0
         self.passes = 0
         self.settled = False
         self._pending_end: Vec | None = None  # the pass's end, after its reposition leg
@@ -72,16 +78,23 @@ class CrossingRefiner:
             self._pending_end = None
             self.passes += 1
             return end
+        u = unit(upwind)
         if self._b_at_pair_start is None:
             self._b_at_pair_start = estimate.copy()
+        elif self._next_kind == "across" and tail_ratio >= self.collapse and not self.done:
+            # The upwind pass ended still in the plume: surge on upwind, one γ at a time.
+            self.passes += 1
+            return self.fence.place(position, u, self.gamma_m, self.gamma_m)
         elif self._next_kind == "across":  # a pair of passes just ended
             moved = float(np.hypot(*(estimate - self._b_at_pair_start)))
             self._b_at_pair_start = estimate.copy()
             if moved < self.settle_m and tail_ratio < self.collapse:
-                self.settled = True
+                self._settled_run += 1
+            else:
+                self._settled_run = 0
+            self.settled = self._settled_run >= self.settled_pairs
         if self.done:
             return None
-        u = unit(upwind)
         if self._next_kind == "across":
             d = rotate(u, math.pi / 2.0)
             behind, ahead = self.half_m, self.half_m

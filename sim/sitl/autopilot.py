@@ -9,8 +9,9 @@ Which clock runs what:
 * **wall time**: the telemetry stream rates (HEARTBEAT stays 1 Hz, inside MAVSDK's 3 s
   heartbeat timeout at any K), link latency, and the floor under the offboard-loss timer.
 
-State changes (arm, disarm, mode, landed state, failsafe) send a HEARTBEAT and an
-EXTENDED_SYS_STATE at once, so a client sees them without waiting for the 1 Hz stream.
+State changes (arm, disarm, mode, landed state, failsafe) send a HEARTBEAT at once (and an
+EXTENDED_SYS_STATE when the landed state changed, a SYS_STATUS when the failsafe did), so a
+client sees them without waiting for the 1 Hz streams.
 """
 
 from __future__ import annotations
@@ -410,14 +411,15 @@ class SitlAutopilot:
             return
         key = self._state_key()
         if key != self._last_key:
-            failsafe_changed = not self._last_key or key[3] != self._last_key[3]
-            self._last_key = key
-            self._send_state(with_status=failsafe_changed)
+            old, self._last_key = self._last_key, key
+            self._send_state(landed=key[2] != old[2], status=key[3] != old[3])
 
-    def _send_state(self, with_status: bool = False) -> None:
+    def _send_state(self, landed: bool = True, status: bool = False) -> None:
+        """HEARTBEAT now; EXTENDED_SYS_STATE / SYS_STATUS too if what they carry changed."""
         self.broadcast(self.telemetry.build("HEARTBEAT"))
-        self.broadcast(self.telemetry.build("EXTENDED_SYS_STATE"))
-        if with_status:
+        if landed:
+            self.broadcast(self.telemetry.build("EXTENDED_SYS_STATE"))
+        if status:
             self.broadcast(self.telemetry.build("SYS_STATUS"))
 
     # ---------------------------------------------------------------- loops

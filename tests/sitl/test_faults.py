@@ -177,12 +177,18 @@ def test_flight_faults_offboard_rejection_glitch_and_pilot_takeover(
             # the controller flies the estimate back to the target (0.3 m at 0.15 m/s: 2 s+)
             settled = await c.wait_until(c.position_ned, lambda p: abs(p[0] - n) < 0.02, 4.0)
             true_after = sitl.vehicle_state()
+            await c.offboard.set_position_ned(PositionNedYaw(n + 0.3, e, d, 0.0))
+            await c.wait_until(c.position_ned, lambda p: p[0] > n + 0.27, 5.0)
             sitl.inject("pilot_takeover", mode="POSCTL")
             posctl = await c.wait_until(t.flight_mode, lambda m: m == FlightMode.POSCTL, 2.0)
             await asyncio.sleep(1.0)  # setpoints keep coming; a pilot's choice stands
-            return {"refused": refused.value, "n": n, "jumped": jumped, "settled": settled,
-                    "true_before": true_before, "true_after": true_after, "posctl": posctl,
-                    "mode_later": await t.flight_mode(), "state": sitl.vehicle_state()}
+            mode_later, state = await t.flight_mode(), sitl.vehicle_state()
+            await c.action.return_to_launch()  # fly home at this height, then land
+            await c.wait_until(t.armed, lambda a: not a, 10.0)
+            return {"refused": refused.value, "n": n, "e": e, "jumped": jumped,
+                    "settled": settled, "true_before": true_before, "true_after": true_after,
+                    "posctl": posctl, "mode_later": mode_later, "state": state,
+                    "home": await t.home(), "landed": await c.position_ned()}
 
     with SitlThread(cfg, None, opts, world=TimeWorld()) as sitl:
         r = asyncio.run(fly(sitl, sitl_env.client))
@@ -193,3 +199,7 @@ def test_flight_faults_offboard_rejection_glitch_and_pilot_takeover(
     assert r["mode_later"] == FlightMode.POSCTL
     assert r["state"].intended_mode == "POSCTL" and not r["state"].failsafe
     assert math.isfinite(r["state"].battery_remaining)
+    # RTL brought it back over the start and landed it there
+    north, east, down = r["landed"]
+    assert (north, east) == pytest.approx((r["n"], r["e"]), abs=0.06)
+    assert down > -0.03

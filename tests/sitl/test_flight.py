@@ -52,3 +52,29 @@ def test_mavsdk_flies_two_missions_with_offboard_square_and_auto_disarm(
         assert not f["state"].armed
         assert f["state"].landed_state == "ON_GROUND"
         assert f["state"].down_m > -0.02
+
+
+def test_offboard_takeoff_from_the_ground_and_offboard_landing_auto_disarm(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    k = 5.0
+
+    async def main() -> dict[str, Any]:
+        opts = make_opts(cfg, speed_factor=k, vertical_speed_mps=0.3)
+        async with sitl_env.running(cfg, opts) as sitl, sitl_env.client(sitl.client_url) as c:
+            t = c.telemetry
+            await c.wait_until(t.health_all_ok, bool, 10.0)
+            n, e, _ = await c.position_ned()
+            await c.action.arm()
+            await c.offboard.set_position_ned(PositionNedYaw(n, e, -0.5, 0.0))
+            await c.offboard.start()
+            await c.wait_until(t.landed_state, lambda s: s == LandedState.IN_AIR, 5.0)
+            hover = await c.wait_until(c.position_ned, lambda p: p[2] < -0.47, 5.0)
+            await c.offboard.set_position_ned(PositionNedYaw(n, e, 0.2, 0.0))  # below ground
+            await c.wait_until(t.landed_state, lambda s: s == LandedState.ON_GROUND, 5.0)
+            await c.wait_until(t.armed, lambda a: not a, 2.0 / k + 2.0)
+            return {"hover": hover, "state": sitl.vehicle_state()}
+
+    r = asyncio.run(main())
+    assert r["hover"][2] == pytest.approx(-0.5, abs=0.04)
+    assert not r["state"].armed and r["state"].down_m == 0.0

@@ -26,6 +26,7 @@ import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -50,6 +51,7 @@ BOX_METRICS = (
     ("time_s", "mission time (s)"),
 )
 SUCCESS_ERROR_M = 0.10
+ERROR_FLOOR_M = 1e-3  # a log error axis starts no lower than 1 mm
 WIND_COLOURS = (
     OKABE_ITO["sky_blue"],
     OKABE_ITO["vermillion"],
@@ -84,6 +86,14 @@ def _finite(value: Any) -> bool:
 
 def _ordered(values: Iterable[Any]) -> list[str]:
     return list(dict.fromkeys(str(v) for v in values))
+
+
+def _wants_log_scale(rows: Sequence[Mapping[str, Any]]) -> bool:
+    """Errors spanning more than ~1.5 decades (and all positive) read better on log axes."""
+    values = np.concatenate([trial_values(r, "error_m") for r in rows] or [np.empty(0)])
+    if values.size < 2 or np.any(values <= 0.0):
+        return False
+    return bool(np.quantile(values, 0.95) / np.quantile(values, 0.05) > 30.0)
 
 
 def _draw_metric(
@@ -122,6 +132,11 @@ def _draw_metric(
         )
     if metric == "error_m":
         ax.axhline(SUCCESS_ERROR_M, color="0.3", ls="--", lw=1.0, zorder=1.5)
+        if _wants_log_scale(rows):
+            # Successes (cm) and failures (m) on one axis: a linear one flattens the former.
+            ax.set_yscale("log")
+            ax.set_ylim(bottom=max(ax.get_ylim()[0], ERROR_FLOOR_M))
+            label = label.replace("(m)", "(m, log scale)")
     ax.set_xticks(range(len(planners)), planners)
     ax.set_xlim(-0.6, len(planners) - 0.4)
     ax.set_xlabel("planner")
@@ -130,8 +145,13 @@ def _draw_metric(
     ax.set_axisbelow(True)
 
 
-def build_bench_figure(rows: Sequence[Mapping[str, Any]], title: str) -> Figure:
-    """Three panels (utility, error, time), planners along x, one box per wind."""
+def build_bench_figure(
+    rows: Sequence[Mapping[str, Any]], title: str, note: str | None = None
+) -> Figure:
+    """Three panels (utility, error, time), planners along x, one box per wind.
+
+    ``note`` (e.g. the utility's weights) goes under the legend.
+    """
     planners = _ordered(r.get("planner") for r in rows)
     winds = _ordered(r.get("wind") for r in rows)
     fig = Figure(figsize=(min(16.0, max(9.0, 2.0 + 0.9 * len(planners) * 3)), 5.0), dpi=100,
@@ -145,8 +165,10 @@ def build_bench_figure(rows: Sequence[Mapping[str, Any]], title: str) -> Figure:
     ]
     handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0,
                           label=f"success: error ≤ {SUCCESS_ERROR_M:.2f} m"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles),
-               frameon=False, fontsize=9)
+    legend = fig.legend(handles=handles, loc="outside lower center", ncol=len(handles),
+                        frameon=False, fontsize=9)
+    if note:
+        legend.set_title(note, prop=FontProperties(size=8))
     trials = sorted({int(r["trials"]) for r in rows if _finite(r.get("trials"))})
     trials_text = f"{trials[0]}" if len(trials) == 1 else "/".join(map(str, trials)) or "?"
     fig.suptitle(f"{title}  ·  {trials_text} trials per scenario, planner and wind",
@@ -193,8 +215,13 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-") or "scenario"
 
 
-def write_bench_outputs(rows: list[dict[str, Any]], out_dir: Path) -> list[Path]:
-    """Box plots and tables for the bench rows into ``out_dir``; the paths written."""
+def write_bench_outputs(
+    rows: list[dict[str, Any]], out_dir: Path, note: str | None = None
+) -> list[Path]:
+    """Box plots and tables for the bench rows into ``out_dir``; the paths written.
+
+    ``note``, when given (the bench's utility formula, say), is printed on each plot.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -203,13 +230,14 @@ def write_bench_outputs(rows: list[dict[str, Any]], out_dir: Path) -> list[Path]
         pooled = out / "bench_boxplots.png"
         title = "scenario " + scenarios[0] if len(scenarios) == 1 else (
             "scenarios " + ", ".join(scenarios) + " pooled")
-        build_bench_figure(rows, title).savefig(pooled, format="png")
+        build_bench_figure(rows, title, note).savefig(pooled, format="png")
         written.append(pooled)
         if len(scenarios) > 1:
             for scenario in scenarios:
                 subset = [r for r in rows if str(r.get("scenario")) == scenario]
                 path = out / f"bench_boxplots_{_slug(scenario)}.png"
-                build_bench_figure(subset, f"scenario {scenario}").savefig(path, format="png")
+                figure = build_bench_figure(subset, f"scenario {scenario}", note)
+                figure.savefig(path, format="png")
                 written.append(path)
     written.append(write_table_markdown(rows, out / "bench_table.md"))
     written.append(write_table_csv(rows, out / "bench_table.csv"))

@@ -10,7 +10,35 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from companion.config import default_config_path, load_config
 from companion.report.bench_plots import TABLE_COLUMNS, trial_values, write_bench_outputs
+
+
+@pytest.fixture(scope="module")
+def real_rows() -> list[dict[str, Any]]:
+    """Rows of a real small bench: sim.bench in-process, 2 planners x 2 winds x 2 seeds."""
+    from sim.bench import aggregate, make_trials, run_trials
+
+    cfg = load_config(default_config_path())
+    trials = make_trials(["exp1"], ["gs", "isa-lmls"], ["constant", "variant"], 2)
+    rows: list[dict[str, Any]] = aggregate(trials, run_trials(cfg, trials))
+    return rows
+
+
+def test_real_bench_rows_give_box_plots_and_tables(
+    real_rows: list[dict[str, Any]], tmp_path: Path
+) -> None:
+    written = write_bench_outputs(real_rows, tmp_path, note="U = eqs. 17-20")
+    png = tmp_path / "bench_boxplots.png"
+    assert png in written
+    image = imread(png)
+    assert image.shape[1] >= 900 and image.shape[0] >= 400
+    assert float(image[..., :3].std()) > 0.05
+    with open(tmp_path / "bench_table.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert [(r["planner"], r["wind"]) for r in table] == [
+        (r["planner"], r["wind"]) for r in real_rows]
+    assert all(trial_values(r, "time_s").size == r["trials"] for r in real_rows)
 
 
 def built_rows(scenarios: list[str], seed: int = 3) -> list[dict[str, Any]]:

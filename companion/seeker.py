@@ -172,6 +172,7 @@ class Seeker:
             self._pending = (sample, detection)
         if self._map_t_s is None or sample.t_s - self._map_t_s >= interval:
             self.flush_map()
+            self._map_t_s = sample.t_s  # the next gap starts now
 
     def flush_map(self) -> None:
         """Feed the map the sample held back by ``map_update_interval_s``, if any."""
@@ -184,7 +185,6 @@ class Seeker:
         self.lmap.update(
             sample.t_s, sample.x_m, sample.y_m, sample.wind_u_mps, sample.wind_v_mps, detection
         )
-        self._map_t_s = sample.t_s
 
     def request_stop(self, reason: str) -> None:
         """An external stop (emergency, operator, failsafe): the mission is over."""

@@ -115,22 +115,25 @@ class CrossingRefiner:
     ) -> tuple[Vec, Vec]:
         """(start, end) of a pass through b along d (start behind b, end ahead of it).
 
-        A pass across the wind may run either way (the start is its nearer end). If the
-        pass does not fit in the fence with a length of at least γ, d is turned by 45°
-        steps; if the start is closer than γ to the UAV, the pass starts at the UAV.
+        A pass across the wind may run either way (the start is its nearer end). The
+        start must be at least γ from the UAV (a reposition leg): if it is not, the pass
+        is lengthened behind b (up to 0.3 m more), then d is turned in 45° steps. If no
+        such pass fits in the fence, the pass starts where the UAV is.
         """
         b = self.fence.clamp(b)
         symmetric = behind_m == ahead_m
         for turn in range(8):
             dd = rotate(d, (1 if turn % 2 else -1) * ((turn + 1) // 2) * math.pi / 4.0)
             ahead = min(ahead_m, self.fence.room_m(b, dd))
-            behind = min(behind_m, self.fence.room_m(b, -dd))
-            if ahead + behind < self.gamma_m:
-                continue
-            start, end = b - dd * behind, b + dd * ahead
-            if symmetric and np.hypot(*(end - position)) < np.hypot(*(start - position)):
-                start, end = end, start
-            if float(np.hypot(*(end - position))) >= self.gamma_m:
-                return start, end
+            room_behind = self.fence.room_m(b, -dd)
+            for extra in np.arange(0.0, 0.301, 0.05):
+                behind = min(behind_m + extra, room_behind)
+                if ahead + behind < self.gamma_m:
+                    continue
+                start, end = b - dd * behind, b + dd * ahead
+                if symmetric and np.hypot(*(end - position)) < np.hypot(*(start - position)):
+                    start, end = end, start
+                if float(np.hypot(*(start - position))) >= self.gamma_m:
+                    return start, end
         end = self.fence.place(position, b - position, self.gamma_m, self.gamma_m)
         return position, end

@@ -1,0 +1,100 @@
+"""The batch simulator and ``companion simulate``: log validity, determinism, exit codes."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from companion.cli import main
+from companion.config import default_config_path, load_config
+from companion.flight_log import read_log
+from sim.batch import mission_status, run_mission
+from sim.scenarios import make_scenario
+
+QBALL = load_config(default_config_path())
+CONFIG = str(default_config_path())
+
+
+def test_the_same_seed_flies_the_same_mission() -> None:
+    a = run_mission(QBALL, make_scenario(QBALL, "exp2", seed=4))
+    b = run_mission(QBALL, make_scenario(QBALL, "exp2", seed=4))
+    c = run_mission(QBALL, make_scenario(QBALL, "exp2", seed=5))
+    assert a == b
+    assert a != c
+
+
+def test_simulate_writes_a_valid_and_complete_flight_log(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log_path = tmp_path / "flight.jsonl"
+    rc = main(["simulate", "--config", CONFIG, "--scenario", "exp1", "--seed", "3",
+               "--log", str(log_path), "--json"])  # fmt: skip
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    records = read_log(log_path)
+    assert rc == (0 if summary["success"] else 1)
+    assert records[0]["type"] == "config" and records[-1]["type"] == "summary"
+    assert records[0]["config"]["planner"]["name"] == "isa-lmls"
+    by_type: dict[str, list[dict[str, object]]] = {}
+    for r in records:
+        by_type.setdefault(str(r["type"]), []).append(r)
+    times = [float(r["t"]) for r in records]  # type: ignore[arg-type]
+    assert times == sorted(times)
+    for s in by_type["sample"]:
+        assert {"x", "y", "reading", "detection", "wind_u", "wind_v"} <= s.keys()
+        assert isinstance(s["detection"], bool)
+    waypoints = by_type["waypoint"]
+    assert [w["k"] for w in waypoints] == list(range(len(waypoints)))
+    assert all({"x", "y"} <= w.keys() for w in waypoints)
+    assert len(by_type["map"]) >= len(waypoints)
+    for m in by_type["map"]:
+        n_y, n_x = m["shape"]  # type: ignore[misc]
+        assert len(m["p"]) == n_y and len(m["p"][0]) == n_x  # type: ignore[arg-type,index]
+        assert math.isclose(sum(map(sum, m["p"])), 1.0, rel_tol=1e-9)  # type: ignore[arg-type]
+        assert m["cell_m"] == [0.1, 0.1] and m["origin_m"] == [0.0, 0.0]
+    assert by_type["estimate"] and {"x", "y"} <= by_type["estimate"][-1].keys()
+    assert [p["phase"] for p in by_type["phase"]] == ["survey", "seek", "done"]
+    final = records[-1]
+    assert final == {**summary, "t": final["t"], "type": "summary", "_line": final["_line"]}
+    for key in ("status", "estimate", "credible_50", "credible_90", "error_m", "source",
+                "waypoints", "time_s", "path_m", "battery_left", "mean_reading", "utility",
+                "time_to_localize_s"):  # fmt: skip
+        assert key in final, key
+    assert final["waypoints"] == len(waypoints)
+    assert final["source"] == {"x": 1.8, "y": 1.8}
+
+
+def test_simulate_refuses_bad_usage_with_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--config", CONFIG, "--scenario", "exp9"])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--config", CONFIG, "--planner", "astar"])
+    assert exc.value.code == 2
+    assert main(["simulate", "--config", CONFIG, "--seed", "-1"]) == 2
+    assert "seed" in capsys.readouterr().err
+
+
+def test_a_failed_search_exits_1(tmp_path: Path) -> None:
+    cfg = tmp_path / "tiny_budget.toml"
+    text = Path(CONFIG).read_text(encoding="utf-8")
+    cfg.write_text(text.replace("waypoint_budget = 30", "waypoint_budget = 2"), encoding="utf-8")
+    assert main(["simulate", "--config", str(cfg), "--scenario", "exp1", "--seed", "1"]) == 1
+
+
+def test_mission_status_tells_a_planner_stop_from_an_abort() -> None:
+    assert mission_status("high_reading") == "completed"
+    assert mission_status("waypoint_budget") == "completed"
+    assert mission_status("low_battery") == "aborted"
+    assert mission_status("external:operator") == "aborted"
+
+
+def test_isa_lmls_finds_the_exp1_source_in_most_of_a_few_trials() -> None:
+    # A small-trial version of the benchmark (docs/benchmarks/seeker.md): it fails if the
+    # tuned method stops finding the source.
+    results = [run_mission(QBALL, make_scenario(QBALL, "exp1", seed=s)) for s in range(6)]
+    successes = sum(r["success"] for r in results)
+    assert successes >= 5, [round(r["error_m"], 3) for r in results]
+    assert sorted(r["error_m"] for r in results)[3] <= 0.05

@@ -43,6 +43,8 @@ import time
 from collections.abc import Awaitable, Callable, Coroutine
 from typing import Any, Protocol, TypeVar
 
+import numpy as np
+
 from companion.config import Config
 from companion.errors import CommandRejected, CommandTimeout, SensorError, VehicleError
 from companion.flight_log import FlightLogWriter
@@ -130,6 +132,7 @@ class MissionRunner:
         self._tick_s = 1.0 / cfg.vehicle.setpoint_rate_hz
         self.ending: Ending | None = None
         self.scenario_record: dict[str, Any] | None = None  # the simulated truth, if any
+        self._seeker_s: list[float] = []  # wall time of each Seeker.add_sample (map update)
 
     # ------------------------------------------------------------------ outside requests
 
@@ -217,6 +220,11 @@ class MissionRunner:
             log.error("vehicle error in %s: %s", self.phase.value, exc)
             action = EndAction.LAND if self._airborne else EndAction.DISARM
             ending = Ending(Status.ABORTED, f"vehicle_error: {exc}", action)
+        except Exception as exc:  # a bug must not leave the vehicle flying unattended
+            log.exception("unexpected error in %s", self.phase.value)
+            self._event("error", message=repr(exc), kind=type(exc).__name__)
+            action = EndAction.LAND if self._airborne else EndAction.DISARM
+            ending = Ending(Status.FAILED, f"error: {exc!r}", action)
         return await self._finish(ending)
 
     # ------------------------------------------------------------------ CONNECT, PREFLIGHT
@@ -414,7 +422,9 @@ class MissionRunner:
         sample = Sample(
             now, float(self.state.x_m), float(self.state.y_m), gas.value, wind.u_mps, wind.v_mps
         )
+        started = time.perf_counter()
         detection = self.seeker.add_sample(sample)
+        self._seeker_s.append(time.perf_counter() - started)
         self.metrics.on_sample(sample)
         est = self.seeker.estimate()
         self.metrics.on_estimate(now, est.x_m, est.y_m)
@@ -703,6 +713,11 @@ class MissionRunner:
             rec["wind"] = self.scenario_record["wind_kind"]
             rec["seed"] = self.scenario_record["seed"]
         rec.update(self.loop_lag.summary_fields())
+        if self._seeker_s:
+            update_ms = np.asarray(self._seeker_s) * 1000.0
+            rec["seeker_update_p50_ms"] = float(np.percentile(update_ms, 50.0))
+            rec["seeker_update_p99_ms"] = float(np.percentile(update_ms, 99.0))
+            rec["seeker_update_max_ms"] = float(update_ms.max())
         for name, sensor in (("gas", self.gas), ("wind", self.wind)):
             if sensor is not None:
                 stats = sensor.stats

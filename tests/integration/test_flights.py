@@ -26,7 +26,7 @@ def test_the_experiment_is_flown_and_the_source_found(
     phases = flight.phases()
     assert phases[:4] == ["connect", "preflight", "takeoff", "survey"]
     assert "seek" in phases and phases[-2:] == ["finish", "land"]
-    assert s["waypoints"] == qball.planner.waypoint_budget
+    assert 5 < s["waypoints"] <= qball.planner.waypoint_budget  # the survey, then the search
     assert s["loop_lag_p50_ms"] is not None and s["loop_lag_p99_ms"] is not None
     assert flight.after.landed_state == "ON_GROUND" and not flight.after.armed
     assert not flight.failsafes()

@@ -163,6 +163,24 @@ def _path_xy(flight: FlightData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return flight.waypoint_t_s, flight.waypoint_x_m, flight.waypoint_y_m
 
 
+def thinned_detections(flight: FlightData) -> tuple[np.ndarray, np.ndarray]:
+    """Detection positions, at most one per square of 2% of the arena's size.
+
+    At 10 Hz a flight has hundreds of detections; one marker per small square keeps
+    the path beneath them visible and shows where the gas was met just as well.
+    """
+    det = flight.detection
+    if not np.any(det):
+        return np.zeros(0), np.zeros(0)
+    x, y = flight.sample_x_m[det], flight.sample_y_m[det]
+    x_min, x_max, y_min, y_max = flight.bounds_m
+    square_m = 0.02 * max(x_max - x_min, y_max - y_min)
+    keys = np.stack([np.floor((x - x_min) / square_m), np.floor((y - y_min) / square_m)], 1)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    first.sort()
+    return x[first], y[first]
+
+
 def _label_offsets(flight: FlightData) -> list[tuple[float, float]]:
     """Offsets (points) of the waypoint labels, turned round a waypoint revisited.
 
@@ -228,12 +246,13 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
         for name in dict.fromkeys(phases):
             handles.append(Line2D([], [], color=phase_colour(str(name)), lw=2.2,
                                   label=f"path, {str(name).lower() or 'before first phase'}"))
-    det = flight.detection
-    if flight.sample_t_s.size and np.any(det):
-        ax.plot(flight.sample_x_m[det], flight.sample_y_m[det], marker="^", ms=4.5, ls="none",
-                mfc=OKABE_ITO["vermillion"], mec="black", mew=0.3, zorder=5)
-        handles.append(Line2D([], [], marker="^", ms=5, ls="none", mfc=OKABE_ITO["vermillion"],
-                              mec="black", mew=0.3, label="detection"))
+    dx, dy = thinned_detections(flight)
+    if dx.size:
+        ax.plot(dx, dy, marker="o", ms=2.8, ls="none", mfc=OKABE_ITO["vermillion"],
+                mec="black", mew=0.3, zorder=5)
+        handles.append(Line2D([], [], marker="o", ms=3.2, ls="none",
+                              mfc=OKABE_ITO["vermillion"], mec="black", mew=0.3,
+                              label="detection"))
     if t.size:
         ax.plot(x[0], y[0], marker="s", ms=8, mfc="white", mec="black", ls="none", zorder=6)
         handles.append(Line2D([], [], marker="s", ms=8, mfc="white", mec="black", ls="none",
@@ -331,13 +350,17 @@ def _draw_readings(ax: Axes, flight: FlightData, snapshot_times: Sequence[float]
         ax.plot(t, flight.reading, color="0.2", lw=0.9, zorder=2)
         handles.append(Line2D([], [], color="0.2", lw=0.9, label="reading"))
         det = flight.detection
-        if np.any(det):
-            ax.plot(t[det], flight.reading[det], marker="^", ms=5, ls="none",
-                    mfc=OKABE_ITO["vermillion"], mec="black", mew=0.4, zorder=3)
-        handles.append(Line2D([], [], marker="^", ms=5, ls="none", mfc=OKABE_ITO["vermillion"],
-                              mec="black", mew=0.4, label=f"detection ({int(det.sum())})"))
+        # A rug of ticks along the bottom: legible at 1 Hz and at 50 Hz alike.
+        ax.vlines(t[det], 0.0, 0.05, transform=ax.get_xaxis_transform(),
+                  color=OKABE_ITO["vermillion"], lw=1.0, zorder=3)
+        handles.append(Line2D([], [], marker="|", ms=8, mew=1.5, ls="none",
+                              color=OKABE_ITO["vermillion"],
+                              label=f"detection ({int(det.sum())} of {det.size})"))
     else:
         ax.text(0.5, 0.75, "no samples in the log", transform=ax.transAxes, ha="center")
+    if t.size:
+        y0, y1 = ax.get_ylim()
+        ax.set_ylim(y0 - 0.08 * (y1 - y0), y1)  # room for the rug below the readings
     if flight.threshold is not None:
         ax.axhline(flight.threshold, color=OKABE_ITO["blue"], ls="--", lw=1.2, zorder=1)
         handles.append(Line2D([], [], color=OKABE_ITO["blue"], ls="--", lw=1.2,

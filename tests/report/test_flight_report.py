@@ -152,3 +152,32 @@ def test_snapshots_skip_maps_outside_survey_and_seek() -> None:
 def test_fewer_maps_than_panels_are_all_shown_once() -> None:
     flight = _flight_with_maps([5.0, 6.0, 30.0], [(0.0, "SURVEY"), (20.0, "SEEK")])
     assert snapshot_indices(flight) == [0, 1, 2]
+
+
+def test_maps_are_drawn_in_the_arena_frame_rows_y_columns_x(tmp_path: Path) -> None:
+    """One asymmetric map: its peak must land at (x, y) = (1.75, 0.35), not transposed."""
+    from matplotlib.image import AxesImage
+
+    from companion.config import Config
+    from companion.flight_log import FlightLogWriter
+
+    p = np.full((20, 20), 1e-6)
+    p[3, 17] = 1.0  # row y = 3 -> y 0.3..0.4; column x = 17 -> x 1.7..1.8
+    p /= p.sum()
+    log = tmp_path / "frame.jsonl"
+    with FlightLogWriter(log) as w:
+        w.write("config", 0.0, config=Config().model_dump(mode="json"))
+        w.write("phase", 0.0, phase="survey")
+        w.write("sample", 1.0, x=1.0, y=1.0, reading=0.0, detection=False, wind_u=0.0,
+                wind_v=0.0)
+        w.write("map", 1.0, shape=[20, 20], cell_m=[0.1, 0.1], origin_m=[0.0, 0.0], p=p)
+    fig = build_flight_figure(load_flight(log))
+    images = [im for im in fig.findobj(AxesImage) if im.get_array().shape == (20, 20)]
+    snapshot = next(im for im in images if float(np.ma.max(im.get_array())) == 1.0
+                    and np.ma.count(im.get_array()) == 400)
+    x_left, x_right, y_bottom, y_top = snapshot.get_extent()
+    row, col = np.unravel_index(int(np.ma.argmax(snapshot.get_array())), (20, 20))
+    assert snapshot.origin == "lower"
+    x_peak = x_left + (col + 0.5) * (x_right - x_left) / 20
+    y_peak = y_bottom + (row + 0.5) * (y_top - y_bottom) / 20
+    assert (x_peak, y_peak) == (pytest.approx(1.75), pytest.approx(0.35))

@@ -10,6 +10,7 @@ Phase names are compared case-insensitively and stored upper-case.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from companion.errors import LogFormatError
-from companion.flight_log import read_log
+from companion.flight_log import iter_records
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -201,13 +202,20 @@ def _arena_bounds(config: dict[str, Any], where: str) -> tuple[float, float, flo
 def load_flight(path: str | Path) -> FlightData:
     """Read a flight log into arrays; ``LogFormatError`` (file:line) if it is corrupt."""
     p = Path(path)
-    records = read_log(p)
-    where0 = f"{p}:{records[0]['_line']}"
-    config = records[0].get("config")
+    # Streamed, not read_log's list: a long flight's maps as nested lists of Python
+    # floats take ~4x the memory of the arrays they become.
+    records = iter_records(p)
+    first = next(records, None)
+    if first is None:
+        raise LogFormatError(f"{p}: the log holds no records")
+    where0 = f"{p}:{first['_line']}"
+    if first["type"] != "config":
+        raise LogFormatError(f"{where0}: the first record must be 'config'")
+    config = first.get("config")
     if not isinstance(config, dict):
         raise LogFormatError(f"{where0}: 'config' record needs an object 'config'")
     bounds = _arena_bounds(config, where0)
-    scenario = records[0].get("scenario")
+    scenario = first.get("scenario")
     estimator = config.get("estimator", {})
     threshold_raw = estimator.get("threshold") if isinstance(estimator, dict) else None
     threshold = float(threshold_raw) if isinstance(threshold_raw, int | float) else None
@@ -222,7 +230,7 @@ def load_flight(path: str | Path) -> FlightData:
     summary: dict[str, Any] | None = None
     last_t_s = 0.0
 
-    for record in records:
+    for record in itertools.chain([first], records):
         where = f"{p}:{record['_line']}"
         kind = record["type"]
         t_s = _number(record, "t", where)
@@ -266,7 +274,7 @@ def load_flight(path: str | Path) -> FlightData:
             events.append(record)
         elif kind == "summary":
             summary = record
-        elif kind == "config" and record is not records[0]:
+        elif kind == "config" and record is not first:
             raise LogFormatError(f"{where}: a second 'config' record")
 
     s = np.array(samples, dtype=float).reshape(-1, 7)

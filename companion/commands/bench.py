@@ -103,19 +103,21 @@ def run(args: argparse.Namespace) -> int:
         path.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
         print(f"rows written to {path}")
     if args.out:
-        for written in _write_outputs(rows, Path(args.out), write_tables):
+        for written in _write_outputs(rows, Path(args.out), write_tables, doc["utility"]):
             print(f"wrote {written}")
     sys.stdout.flush()
     return 0
 
 
-def _write_outputs(rows: list[dict[str, Any]], out: Path, fallback: Any) -> list[Path]:
+def _write_outputs(
+    rows: list[dict[str, Any]], out: Path, fallback: Any, note: str | None = None
+) -> list[Path]:
     try:
         from companion.report.bench_plots import write_bench_outputs
     except ImportError:
         written: list[Path] = fallback(rows, out)
         return written
-    return list(write_bench_outputs(rows, out))
+    return list(write_bench_outputs(rows, out, note=note))
 
 
 def _meta(args: argparse.Namespace, n_trials: int, wall_s: float) -> dict[str, Any]:

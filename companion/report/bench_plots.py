@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter
 
 from companion.report.flight_report import OKABE_ITO
 
@@ -88,6 +89,18 @@ def _ordered(values: Iterable[Any]) -> list[str]:
     return list(dict.fromkeys(str(v) for v in values))
 
 
+def _plain_number(value: float, _pos: int | None = None) -> str:
+    return f"{value:g}"
+
+
+def _two_and_five(value: float, _pos: int | None = None) -> str:
+    """Label the 2× and 5× minor ticks of a log axis (0.02, 0.05, 0.2, ...)."""
+    if value <= 0:
+        return ""
+    mantissa = value / 10.0 ** math.floor(math.log10(value) + 1e-9)
+    return f"{value:g}" if round(mantissa) in (2, 5) else ""
+
+
 def _wants_log_scale(rows: Sequence[Mapping[str, Any]]) -> bool:
     """Errors spanning more than ~1.5 decades (and all positive) read better on log axes."""
     values = np.concatenate([trial_values(r, "error_m") for r in rows] or [np.empty(0)])
@@ -136,6 +149,8 @@ def _draw_metric(
             # Successes (cm) and failures (m) on one axis: a linear one flattens the former.
             ax.set_yscale("log")
             ax.set_ylim(bottom=max(ax.get_ylim()[0], ERROR_FLOOR_M))
+            ax.yaxis.set_major_formatter(FuncFormatter(_plain_number))
+            ax.yaxis.set_minor_formatter(FuncFormatter(_two_and_five))
             label = label.replace("(m)", "(m, log scale)")
     ax.set_xticks(range(len(planners)), planners)
     ax.set_xlim(-0.6, len(planners) - 0.4)

@@ -31,7 +31,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import FuncFormatter
 
-from companion.report.flight_report import OKABE_ITO
+from companion.report.palette import OKABE_ITO
 
 TABLE_COLUMNS = (
     "scenario",

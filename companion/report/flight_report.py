@@ -14,7 +14,6 @@ Okabe–Ito palette for phases and markers, and shapes that differ as well as co
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -30,130 +29,24 @@ from matplotlib.patches import Patch, Rectangle
 
 from companion.report.credible import credible_mask, mask_outline
 from companion.report.log_data import FlightData, MapSnapshot
-
-# Okabe & Ito (2008), "Color universal design".
-OKABE_ITO = {
-    "black": "#000000",
-    "orange": "#E69F00",
-    "sky_blue": "#56B4E9",
-    "bluish_green": "#009E73",
-    "yellow": "#F0E442",
-    "blue": "#0072B2",
-    "vermillion": "#D55E00",
-    "reddish_purple": "#CC79A7",
-    "grey": "#999999",
-}
-PHASE_COLOURS = {
-    "CONNECT": OKABE_ITO["grey"],
-    "PREFLIGHT": OKABE_ITO["grey"],
-    "TAKEOFF": OKABE_ITO["sky_blue"],
-    "SURVEY": OKABE_ITO["orange"],
-    "SEEK": OKABE_ITO["bluish_green"],
-    "FINISH": OKABE_ITO["reddish_purple"],
-    "LAND": OKABE_ITO["blue"],
-    "HOLD": OKABE_ITO["blue"],
-    "DONE": OKABE_ITO["reddish_purple"],
-}
-OTHER_PHASE_COLOUR = OKABE_ITO["black"]
-MAP_CMAP = "viridis"
-N_SNAPSHOTS = 6
-MIN_DECADES = 2  # the map colour scale spans at least 1e-2 .. 1 of the peak
-MAX_DECADES = 12  # and at most 1e-12 .. 1
-CUT_SHORT_NOTE = "log ends without a summary (cut short?)"
-_WHITE_EDGE = [patheffects.withStroke(linewidth=2.0, foreground="white")]
-_DARK_EDGE = [patheffects.Stroke(linewidth=2.6, foreground="black"), patheffects.Normal()]
+from companion.report.palette import MAP_CMAP, OKABE_ITO, phase_colour
+from companion.report.snapshots import (
+    N_SNAPSHOTS,
+    colour_decades,
+    relative_map,
+    snapshot_indices,
+)
+from companion.report.summary_rows import CUT_SHORT_NOTE, flight_title, summary_lines
 
 
-def phase_colour(phase: str) -> str:
-    return PHASE_COLOURS.get(phase.upper(), OTHER_PHASE_COLOUR)
+def _white_edge() -> list[patheffects.AbstractPathEffect]:
+    """A white halo that keeps small text legible on lines and maps."""
+    return [patheffects.withStroke(linewidth=2.0, foreground="white")]
 
 
-def snapshot_indices(flight: FlightData, n: int = N_SNAPSHOTS) -> list[int]:
-    """Indices into ``flight.maps`` of up to ``n`` snapshots spread evenly in time.
-
-    The targets are ``t0 + (t1 - t0) · i / n`` for i = 1..n over the SURVEY–SEEK window
-    (so the last is the end of the search and the first is not the uniform prior);
-    each takes the nearest snapshot in the window not already taken.
-    """
-    if not flight.maps:
-        return []
-    t0, t1 = flight.search_window_s()
-    times = np.array([m.t_s for m in flight.maps])
-    inside = np.nonzero((times >= t0 - 1e-9) & (times <= t1 + 1e-9))[0]
-    if inside.size == 0:
-        inside = np.arange(times.size)
-    if inside.size <= n:
-        return [int(i) for i in inside]
-    targets = t0 + (t1 - t0) * np.arange(1, n + 1) / n
-    chosen: list[int] = []
-    free = list(inside)
-    for target in targets:
-        best = min(free, key=lambda i: (abs(times[i] - target), -i))
-        chosen.append(int(best))
-        free.remove(best)
-    return sorted(chosen)
-
-
-def _fmt(value: Any, spec: str, unit: str = "") -> str:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        return "—"
-    return f"{value:{spec}}{unit}"
-
-
-def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
-    """(label, value) pairs of the text block; the same rows as the HTML table."""
-    rows: list[tuple[str, str]] = []
-    s = flight.summary
-    if s is None:
-        rows.append(("status", "unknown"))
-        rows.append(("last record", _fmt(flight.last_t_s, ".1f", " s")))
-        rows.append(("waypoints", str(int(flight.waypoint_k.size))))
-    else:
-        status = str(s.get("status", "—"))
-        if s.get("stop_reason"):
-            status += f" ({s['stop_reason']})"
-        rows.append(("status", status))
-        if isinstance(s.get("success"), bool):
-            rows.append(("success", "yes (error ≤ 0.10 m)" if s["success"] else "no"))
-        rows.append(("error", _fmt(s.get("error_m"), ".3f", " m")))
-        rows.append(("mission time", _fmt(s.get("time_s"), ".1f", " s")))
-        rows.append(("waypoints", _fmt(s.get("waypoints"), "d")))
-        rows.append(("path", _fmt(s.get("path_m"), ".2f", " m")))
-        battery = s.get("battery_left")
-        percent = 100.0 * battery if isinstance(battery, int | float) else None
-        rows.append(("battery left", _fmt(percent, ".0f", " %")))
-        rows.append(("utility", _fmt(s.get("utility"), ".3f")))
-        if "time_to_localize_s" in s:
-            ttl = s["time_to_localize_s"]
-            rows.append(("localized at", "never" if ttl is None else _fmt(ttl, ".1f", " s")))
-        if "loop_lag_p99_ms" in s:
-            rows.append(("loop lag p99", _fmt(s.get("loop_lag_p99_ms"), ".1f", " ms")))
-    est = flight.final_estimate_m
-    if est is not None:
-        rows.append(("estimate", f"({est[0]:.3f}, {est[1]:.3f}) m"))
-    src = flight.source_m
-    if src is not None:
-        rows.append(("true source", f"({src[0]:.3f}, {src[1]:.3f}) m"))
-    if flight.maps:
-        last = flight.maps[-1]
-        cell_area = last.cell_x_m * last.cell_y_m
-        for q in (0.5, 0.9):
-            cells = int(credible_mask(last.p, q).sum())
-            noun = "cell" if cells == 1 else "cells"
-            rows.append((f"{q:.0%} region", f"{cells} {noun}, {cells * cell_area:.2f} m²"))
-    if flight.wind_u_mps.size and np.any(np.isfinite(flight.wind_u_mps)):
-        u = float(np.nanmean(flight.wind_u_mps))
-        v = float(np.nanmean(flight.wind_v_mps))
-        towards_deg = math.degrees(math.atan2(v, u)) % 360.0
-        rows.append(("mean wind", f"{math.hypot(u, v):.3f} m/s to {towards_deg:.0f}°"))
-    if flight.failsafes:
-        kinds = sorted({str(f.get("name", f.get("kind", "?"))) for f in flight.failsafes})
-        rows.append(("failsafes", f"{len(flight.failsafes)} ({', '.join(kinds)})"))
-    return rows
-
-
-def _is_num(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
+def _dark_edge() -> list[patheffects.AbstractPathEffect]:
+    """A black casing that keeps a white line visible on light map cells."""
+    return [patheffects.Stroke(linewidth=2.6, foreground="black"), patheffects.Normal()]
 
 
 def _path_xy(flight: FlightData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -263,7 +156,7 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
         for k, wx, wy, offset in zip(flight.waypoint_k, flight.waypoint_x_m,
                                      flight.waypoint_y_m, _label_offsets(flight), strict=True):
             ax.annotate(str(int(k)), (wx, wy), xytext=offset, textcoords="offset points",
-                        fontsize=7, color="0.15", zorder=8, path_effects=_WHITE_EDGE)
+                        fontsize=7, color="0.15", zorder=8, path_effects=_white_edge())
         handles.append(Line2D([], [], marker="o", ms=4.5, mfc="white", mec="black", ls="none",
                               label="waypoint k"))
     estimate = flight.final_estimate_m
@@ -282,30 +175,6 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
                   fontsize=8, frameon=False)
 
 
-def relative_map(p: np.ndarray) -> np.ndarray:
-    """``p / max p`` (all zeros stays zeros)."""
-    peak = float(p.max())
-    return p / peak if peak > 0 else np.zeros_like(p)
-
-
-def colour_decades(snaps: Sequence[MapSnapshot]) -> int:
-    """How many decades below the peak the map colours span, from the data.
-
-    A posterior after many updates spans hundreds of decades, a smooth early one two:
-    the scale reaches the lower quartile of the cells' ``log10(p / max p)`` over the
-    panels shown, kept between ``MIN_DECADES`` and ``MAX_DECADES``.
-    """
-    logs = []
-    for snap in snaps:
-        rel = relative_map(snap.p)
-        logs.append(np.log10(rel[rel > 0]))
-    values = np.concatenate(logs) if logs else np.zeros(0)
-    if values.size == 0:
-        return MIN_DECADES
-    depth = -float(np.quantile(values, 0.25))
-    return int(np.clip(math.ceil(depth), MIN_DECADES, MAX_DECADES))
-
-
 def _map_norm(decades: int) -> LogNorm:
     return LogNorm(vmin=10.0 ** (-decades), vmax=1.0, clip=True)
 
@@ -322,7 +191,7 @@ def _draw_snapshot(
     t, x, y = _path_xy(flight)
     upto = t <= snap.t_s + 1e-9
     if np.any(upto):
-        ax.plot(x[upto], y[upto], color="white", lw=1.4, zorder=4, path_effects=_DARK_EDGE)
+        ax.plot(x[upto], y[upto], color="white", lw=1.4, zorder=4, path_effects=_dark_edge())
         ax.plot(x[upto][-1], y[upto][-1], marker="o", ms=6, mfc="white", mec="black", zorder=5)
     known = flight.estimate_t_s <= snap.t_s + 1e-9
     estimate = None
@@ -396,30 +265,6 @@ def _draw_text(ax: Axes, flight: FlightData) -> None:
             linespacing=1.35)
 
 
-def _section(cfg: dict[str, Any], key: str) -> dict[str, Any]:
-    value = cfg.get(key)
-    return value if isinstance(value, dict) else {}
-
-
-def _title(flight: FlightData) -> str:
-    cfg = flight.config
-    truth = flight.scenario or {}
-    summary = flight.summary or {}
-    scenario = _section(cfg, "scenario")
-    planner = _section(cfg, "planner")
-    parts = [flight.path.name]
-    name = truth.get("name", scenario.get("name"))
-    if name is not None:
-        parts.append(f"scenario {name}, seed {truth.get('seed', scenario.get('seed', '?'))}")
-    wind = summary.get("wind", truth.get("wind_kind"))
-    if wind is not None:
-        parts.append(f"wind {wind}")
-    planner_name = summary.get("planner", planner.get("name"))
-    if planner_name is not None:
-        parts.append(f"planner {planner_name}")
-    return "  ·  ".join(parts)
-
-
 def build_flight_figure(flight: FlightData) -> Figure:
     """The whole picture as a matplotlib ``Figure`` (not yet saved)."""
     fig = Figure(figsize=(16.0, 10.0), dpi=100, layout="constrained")
@@ -453,7 +298,7 @@ def build_flight_figure(flight: FlightData) -> Figure:
         cbar.set_label("LMLS p / max p per panel (log scale)")
     _draw_readings(ax_readings, flight, [flight.maps[i].t_s for i in chosen])
     _draw_text(ax_text, flight)
-    title = _title(flight)
+    title = flight_title(flight)
     if flight.cut_short:
         title += f"  ·  {CUT_SHORT_NOTE}"
     fig.suptitle(title, fontsize=13)

@@ -13,8 +13,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from companion.report.flight_report import CUT_SHORT_NOTE, build_flight_figure, summary_lines
+from companion.report.flight_report import build_flight_figure
 from companion.report.log_data import FlightData
+from companion.report.summary_rows import CUT_SHORT_NOTE, summary_lines
 
 _CSS = """
 body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1650px;

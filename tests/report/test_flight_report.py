@@ -15,13 +15,10 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from companion.report.flight_report import (
-    CUT_SHORT_NOTE,
-    build_flight_figure,
-    colour_decades,
-    snapshot_indices,
-)
+from companion.report.flight_report import build_flight_figure
 from companion.report.log_data import FlightData, MapSnapshot, load_flight
+from companion.report.snapshots import colour_decades, snapshot_indices
+from companion.report.summary_rows import CUT_SHORT_NOTE
 
 MIN_PIXEL_STD = 0.05  # a blank or single-colour image has ~0
 

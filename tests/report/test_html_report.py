@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 from matplotlib.image import imread
 
-from companion.report.flight_report import CUT_SHORT_NOTE
 from companion.report.html_report import write_html_report
+from companion.report.summary_rows import CUT_SHORT_NOTE
 
 
 def embedded_pngs(page: str) -> list[bytes]:

@@ -163,7 +163,8 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
     _draw_markers(ax, flight, estimate)
     if estimate is not None:
         handles.append(Line2D([], [], marker="X", ms=10, mfc=OKABE_ITO["vermillion"],
-                              mec="white", ls="none", label="final estimate"))
+                              mec="white", ls="none",
+                              label="last estimate" if flight.cut_short else "final estimate"))
     if flight.source_m is not None:
         handles.append(Line2D([], [], marker="*", ms=14, mfc=OKABE_ITO["yellow"], mec="black",
                               ls="none", label="true source"))

@@ -49,7 +49,10 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
             rows.append(("loop lag p99", _fmt(s.get("loop_lag_p99_ms"), ".1f", " ms")))
     est = flight.final_estimate_m
     if est is not None:
-        rows.append(("estimate", f"({est[0]:.3f}, {est[1]:.3f}) m"))
+        logged = (flight.summary or {}).get("estimate")
+        method = logged.get("method") if isinstance(logged, dict) else None
+        how = f" from {method}" if isinstance(method, str) and method else ""
+        rows.append(("estimate", f"({est[0]:.3f}, {est[1]:.3f}) m{how}"))
     src = flight.source_m
     if src is not None:
         rows.append(("true source", f"({src[0]:.3f}, {src[1]:.3f}) m"))

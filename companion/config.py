@@ -187,6 +187,9 @@ class PlannerConfig(_Model):
     upwind_pull: float = Field(
         0.0, ge=0.0, le=5.0, description="isa-lmls: weight upwind after a leg with detections"
     )
+    heuristic_upwind_pull: float = Field(
+        0.0, ge=0.0, le=5.0, description="isa-lmls: the heuristic move's lean upwind, likewise"
+    )
     tabu_length: int = Field(4, ge=1)
     tabu_cone_deg: float = Field(
         30.0, gt=0.0, lt=180.0, description="TS: a heading this close to a tabu one is tabu"

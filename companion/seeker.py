@@ -277,8 +277,9 @@ class Seeker:
         if self.planner == "isa-lmls":
             h = np.array(self.lmap.most_probable())
             move = integrated_move(
-                ctx, h, pc.epsilon, pc.isa_pull, self._rng, self._leg_upwind, pc.upwind_pull
-            )
+                ctx, h, pc.epsilon, pc.isa_pull, self._rng, self._leg_upwind, pc.upwind_pull,
+                pc.heuristic_upwind_pull,
+            )  # fmt: skip
             psi_norm = normalised_leg_mean(leg_mean, self._psi_max, pc.step_cap)
             step = move.direction * integrated_step_m(pc.gamma_m, psi_norm)
             step = step + deviation(pc.beta_m, self._rng)  # + β (eqs. 27–28)

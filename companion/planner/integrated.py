@@ -57,19 +57,24 @@ def integrated_move(
     rng: np.random.Generator,
     upwind: Vec | None = None,
     upwind_pull: float = 0.0,
+    heuristic_upwind_pull: float = 0.0,
 ) -> Move:
     """Fig. 7's choice: ISA heading θ''_k (eq. 28) or the heuristic direction (eq. 27).
 
     θ''_k leans towards the best reading (weight ``pull``) and, when the last leg was in
-    the plume, upwind (``upwind``: minus the leg's mean wind, weight ``upwind_pull``).
+    the plume, upwind (``upwind``: minus the mean wind, weight ``upwind_pull``); after
+    such a leg the heuristic direction leans upwind too (``heuristic_upwind_pull``).
     """
     lam = float(rng.uniform())
     if keeps_direction(ctx.delta_psi, epsilon, ctx.temperature, lam):
         heading = ctx.heading
         if upwind is not None and upwind_pull > 0.0:
-            heading = unit(heading + upwind_pull * upwind, fallback=upwind)
+            heading = unit(heading + upwind_pull * upwind, fallback=heading)
         return Move(pull_towards(heading, ctx.position, ctx.best_xy, pull), "keep")
-    return Move(unit(heuristic_xy - ctx.position, fallback=ctx.heading), "heuristic")
+    to_h = unit(heuristic_xy - ctx.position, fallback=ctx.heading)
+    if upwind is not None and heuristic_upwind_pull > 0.0:
+        to_h = unit(to_h + heuristic_upwind_pull * upwind, fallback=to_h)
+    return Move(to_h, "heuristic")
 
 
 def deviation(beta_m: float, rng: np.random.Generator) -> Vec:

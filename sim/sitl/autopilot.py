@@ -42,12 +42,14 @@ from sim.sitl.params import ParamTable, px4_params
 from sim.sitl.protocol import MessageHandler
 from sim.sitl.telemetry import DEFAULT_RATES_HZ, MSG_NAMES, SensorSetup, TelemetryBuilder
 from sim.sitl.world_feed import WorldFeed, WorldModel
+from sim.uav import headwind_share
 
 log = logging.getLogger(__name__)
 
 _PHYSICS_STEP_S = 0.02  # simulated
 _WINDOW_FAULTS = ("drop_setpoints", "gas_nan", "gas_stuck", "gas_dropout", "wind_missing")
 _MAX_LOOP_SLEEP_S = 0.02  # wall
+_MOVING_MPS = 0.02  # below this ground speed the heading (and eq. 16) is undefined
 
 
 @dataclass(frozen=True)
@@ -246,16 +248,12 @@ class SitlAutopilot:
         elif fault == "pilot_takeover":
             self.commander.pilot_takeover(Px4Mode[str(kw.get("mode", "POSCTL"))])
         elif fault == "clear":
-            self.faults = FaultState()
-            for link in self._links:
-                link._faults = self.faults
-            self.commander.faults = self.faults
-            self.feed.faults = self.faults
+            self.faults.clear()
             self.battery.drain_factor = 1.0
         else:
             raise ValueError(f"unknown fault {fault!r}")
         log.info("sitl: injected %s %s at t=%.2f s", fault, kw or "", now)
-        self._check_state_change()
+        self.publish_state_change()
 
     # ---------------------------------------------------------------- Host (protocol.py)
     def now(self) -> tuple[float, float]:
@@ -390,7 +388,7 @@ class SitlAutopilot:
                 self._peers_seen.add(peer)
                 link.send(self.telemetry.build("GPS_GLOBAL_ORIGIN"))
             handler.handle(msg, link, addr)
-            self._check_state_change()
+            self.publish_state_change()
         return on_message
 
     def _announce(self, severity: int, text: str) -> None:
@@ -406,7 +404,7 @@ class SitlAutopilot:
         c = self.commander
         return (c.armed, c.mode, c.landed_state, c.failsafe)
 
-    def _check_state_change(self) -> None:
+    def publish_state_change(self) -> None:
         if not self._started:
             return
         key = self._state_key()
@@ -432,7 +430,7 @@ class SitlAutopilot:
         while True:
             try:
                 self._advance()
-                self._check_state_change()
+                self.publish_state_change()
                 next_wall = self._send_due_streams()
             except Exception:  # never let one bad tick stop the autopilot
                 log.exception("sitl: vehicle tick failed")
@@ -456,9 +454,17 @@ class SitlAutopilot:
             if self.faults.due_low_battery(t):
                 c.force_low_battery()
             self.dyn.step(h, c.control_target(), c.limits, motors_on=c.armed)
-            self.battery.step(h, motors_on=c.armed)
+            self.battery.step(h, motors_on=c.armed, eta_w=self._headwind_share())
             c.update(t, wall_s)
         self._sim_last_s = now_s
+
+    def _headwind_share(self) -> float:
+        """Eq. 16 for the current ground velocity and the last wind sample (0 hovering)."""
+        vn, ve = float(self.dyn.velocity[0]), float(self.dyn.velocity[1])
+        if math.hypot(vn, ve) < _MOVING_MPS:
+            return 0.0
+        return headwind_share((vn, ve), self.feed.last_wind_ned, self.airframe_xy_speed_mps,
+                              scaled=self.cfg.battery.wind_scaled)
 
     def _apply_glitch(self, glitch: Glitch) -> None:
         self.dyn.glitch(glitch.north_m, glitch.east_m)

@@ -1,10 +1,12 @@
-"""The stand-in's flight battery: the paper's drain (eqs. 13-15) plus a LiPo voltage curve.
+"""The stand-in's flight battery: the paper's drain (eqs. 13-16) plus a LiPo voltage curve.
 
-    b(t) = b(t - dt) - k (E_m [motors on] + E_p) dt          (eqs. 13-14, per simulated second)
+    b(t) = b(t - dt) - k (e_m (1 + eta_w) [motors on] + e_p) dt     (eqs. 13-15, per sim. s)
 
-with E_m = ``battery.e_motor_per_s`` while armed, E_p = ``battery.e_platform_per_s`` always,
-and k the ``drain`` fault factor. Cell voltage is linear in the charge between 3.5 V (empty)
-and 4.2 V (full); the current is what the drain implies for the pack's capacity.
+with e_m = ``battery.e_motor_per_s`` while armed, e_p = ``battery.e_platform_per_s`` always,
+eta_w the headwind share of eq. 16 (``sim.uav.headwind_share``, the same as the batch
+runs; 0 while hovering) and k the ``drain`` fault factor. Cell voltage is linear in the
+charge between 3.5 V (empty) and 4.2 V (full); the current is what the drain implies for
+the pack's capacity.
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ class Battery:
     drain_factor: float = 1.0
     _rate_per_s: float = 0.0
 
-    def step(self, dt_s: float, motors_on: bool) -> None:
-        rate = self.e_platform_per_s + (self.e_motor_per_s if motors_on else 0.0)
+    def step(self, dt_s: float, motors_on: bool, eta_w: float = 0.0) -> None:
+        motors = self.e_motor_per_s * (1.0 + eta_w) if motors_on else 0.0  # eq. 13
+        rate = self.e_platform_per_s + motors  # eqs. 14-15
         self._rate_per_s = rate * self.drain_factor
         self.charge = max(0.0, self.charge - self._rate_per_s * dt_s)
 

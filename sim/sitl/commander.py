@@ -234,6 +234,14 @@ class Commander:
             self._announce(SEVERITY_INFO, "Returning to launch")
         return MAV_RESULT_ACCEPTED
 
+    def request_reposition(self, target_ned: tuple[float, float, float]) -> int:
+        """DO_REPOSITION: hold at a new point (NaN down = keep the height), like PX4's goto."""
+        if not self.armed or not self.airborne:
+            return self._deny("Reposition denied: not in air")
+        n, e, d = target_ned
+        self._enter(Px4Mode.HOLD, hold=(n, e, d if math.isfinite(d) else self._estimate()[2]))
+        return MAV_RESULT_ACCEPTED
+
     def pilot_takeover(self, mode: Px4Mode) -> None:
         """A pilot (RC) switched mode: PX4 follows at once and stays there."""
         self._enter(mode)

@@ -243,6 +243,11 @@ class FaultState:
             reject_arm=spec.reject_arm,
         )
 
+    def clear(self) -> None:
+        """End every fault (scheduled and live), in place: the links keep this object."""
+        for name, value in vars(FaultState()).items():
+            setattr(self, name, value)
+
     @staticmethod
     def active(windows: list[Window], t_s: float) -> bool:
         return any(w.contains(t_s) for w in windows)

@@ -2,9 +2,10 @@
 PING and TIMESYNC. Everything else is ignored; nothing here raises on odd input.
 
 ACKs go from component 1 to the sender (target_system / target_component = the sender's
-ids), on the link the command came in on. A retransmission (``confirmation`` > 0) of a
-command answered in the last few seconds gets the same answer again without being executed
-twice (MAVSDK resends after 0.5 s when an ACK is lost).
+ids), on the link the command came in on, right after the HEARTBEAT showing the new state.
+A retransmission (``confirmation`` > 0) of a command answered in the last few seconds gets
+the same answer again without being executed twice (MAVSDK resends after 0.5 s when an ACK
+is lost).
 """
 
 from __future__ import annotations
@@ -64,6 +65,10 @@ class Host(Protocol):
         ...
 
     def reply(self, link: UdpLink, msg: Any) -> None: ...
+
+    def publish_state_change(self) -> None:
+        """Send HEARTBEAT (etc.) now if arming, mode, landed state or failsafe changed."""
+        ...
 
     def broadcast(self, msg: Any) -> None: ...
 
@@ -128,6 +133,9 @@ class MessageHandler:
         else:
             result = self._execute(msg, link)
         self._answered[key] = (result, now_wall)
+        # The new state's HEARTBEAT goes out before the ACK, so when a client's command call
+        # returns, its telemetry already shows the new mode / arming state.
+        self.host.publish_state_change()
         self.host.reply(link, self.host.command_ack(int(msg.command), result, sysid, compid))
 
     def _params(self, msg: Any) -> list[float]:
@@ -166,6 +174,8 @@ class MessageHandler:
             return c.request_rtl()
         if cmd == MAV_CMD_DO_CHANGE_SPEED:
             return self._change_speed(p[1])
+        if cmd == MAV_CMD_DO_REPOSITION:
+            return self._reposition(msg, p)
         if cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
             if not _finite(p[0], p[1]):
                 return MAV_RESULT_DENIED
@@ -183,6 +193,20 @@ class MessageHandler:
                 return MAV_RESULT_UNSUPPORTED
             return MAV_RESULT_ACCEPTED
         return MAV_RESULT_UNSUPPORTED
+
+    def _reposition(self, msg: Any, p: list[float]) -> int:
+        """p5/p6 latitude/longitude (COMMAND_INT: degE7 in x/y), p7 altitude AMSL."""
+        if msg.get_type() == "COMMAND_INT":
+            lat, lon = p[4] / 1e7, p[5] / 1e7
+        else:
+            lat, lon = p[4], p[5]
+        if not (_finite(lat, lon) and abs(lat) <= 90.0 and abs(lon) <= 180.0):
+            return MAV_RESULT_DENIED
+        alt = p[6] if _finite(p[6]) else math.nan
+        n, e, d = self.host.origin.to_ned(lat, lon, alt if math.isfinite(alt) else 0.0)
+        if max(abs(n), abs(e)) > _MAX_SETPOINT_M:
+            return MAV_RESULT_DENIED
+        return self.host.commander.request_reposition((n, e, d if math.isfinite(alt) else math.nan))
 
     def _change_speed(self, speed_mps: float) -> int:
         airframe = self.host.airframe_xy_speed_mps

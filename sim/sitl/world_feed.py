@@ -44,6 +44,7 @@ class WorldFeed:
         self.faults = faults
         self._last_reading = math.nan
         self.last_true_reading = math.nan
+        self.last_wind_ned = (0.0, 0.0)
 
     def arena_position(self, north_m: float, east_m: float) -> tuple[float, float]:
         return ned_to_arena(self.arena, north_m, east_m)
@@ -56,7 +57,8 @@ class WorldFeed:
     def sample_wind_ned(self, north_m: float, east_m: float, t_s: float) -> tuple[float, float]:
         x, y = self.arena_position(north_m, east_m)
         u, v = self.world.wind(x, y, t_s)
-        return arena_vector_to_ned(self.arena, float(u), float(v))
+        self.last_wind_ned = arena_vector_to_ned(self.arena, float(u), float(v))
+        return self.last_wind_ned
 
     def gas_message(self, reading: float, t_s: float) -> Any | None:
         """The gas message for a reading taken at t_s, after the gas faults (None: dropout)."""

@@ -74,6 +74,13 @@ class Flyer:
                     return value
                 await asyncio.sleep(0.05)
 
+    async def take_off(self, timeout_s: float) -> None:
+        """takeoff(), then wait for the climb to end in HOLD (in_air first: the vehicle
+        is in HOLD before the takeoff too)."""
+        await self.action.takeoff()
+        await self.wait_until(self.telemetry.in_air, bool, timeout_s)
+        await self.wait_until(self.telemetry.flight_mode, lambda m: m.name == "HOLD", timeout_s)
+
     async def position_ned(self) -> tuple[float, float, float]:
         pv = await self.telemetry.position_velocity_ned()
         return pv.position.north_m, pv.position.east_m, pv.position.down_m

@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 from mavsdk.asyncio.plugins.offboard import PositionNedYaw
-from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState
+from mavsdk.asyncio.plugins.telemetry import LandedState
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import development as mavlink
 
@@ -163,8 +163,7 @@ async def _fly_like_the_capture(c: Any, sitl: Any, k: float) -> None:
     await c.action.set_takeoff_altitude(0.4)
     assert await c.action.get_takeoff_altitude() == pytest.approx(0.4)
     await c.action.arm()
-    await c.action.takeoff()
-    await c.wait_until(t.flight_mode, lambda m: m == FlightMode.HOLD, 10.0 / k + 5.0)
+    await c.take_off(10.0 / k + 5.0)
     n, e, d = await c.position_ned()
     await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
     await c.offboard.start()

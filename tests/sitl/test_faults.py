@@ -161,8 +161,7 @@ def test_flight_faults_offboard_rejection_glitch_and_pilot_takeover(
             t = c.telemetry
             await c.wait_until(t.health_all_ok, bool, 10.0)
             await c.action.arm()
-            await c.action.takeoff()
-            await c.wait_until(t.flight_mode, lambda m: m == FlightMode.HOLD, 10.0)
+            await c.take_off(10.0)
             n, e, d = await c.position_ned()
             sitl.inject("reject_offboard", n=1)
             await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 from mavsdk.asyncio.plugins.offboard import PositionNedYaw
-from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState
+from mavsdk.asyncio.plugins.telemetry import LandedState
 from pymavlink.dialects.v10 import common as mavlink1
 from pymavlink.dialects.v20 import development as mavlink
 
@@ -124,8 +124,7 @@ def test_malformed_input_is_ignored_and_a_normal_flight_follows(
                 t = c.telemetry
                 await c.wait_until(t.health_all_ok, bool, 10.0)
                 await c.action.arm()
-                await c.action.takeoff()
-                await c.wait_until(t.flight_mode, lambda m: m == FlightMode.HOLD, 10.0)
+                await c.take_off(10.0)
                 n, e, d = await c.position_ned()
                 await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
                 await c.offboard.start()

@@ -26,6 +26,7 @@ BoolArray = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.int64]
 
 SEARCH_PHASES = ("SURVEY", "SEEK")
+PLAUSIBLE_LIMIT = 1e9  # no time (s), position (m) or reading in a log is larger than this
 
 
 @dataclass(frozen=True)
@@ -149,6 +150,8 @@ def _number(record: dict[str, Any], key: str, where: str) -> float:
     value = record.get(key)
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise LogFormatError(f"{where}: '{record['type']}' record needs a number '{key}'")
+    if not abs(value) <= PLAUSIBLE_LIMIT:
+        raise LogFormatError(f"{where}: '{record['type']}' {key} = {value!r} is out of range")
     return float(value)
 
 
@@ -165,6 +168,9 @@ def _map_snapshot(record: dict[str, Any], where: str) -> MapSnapshot:
         cell_x_m, cell_y_m = (float(v) for v in record["cell_m"])
         origin_x_m, origin_y_m = (float(v) for v in record["origin_m"])
         p = np.array(record["p"], dtype=float)
+        geometry = (cell_x_m, cell_y_m, origin_x_m, origin_y_m)
+        if not all(abs(v) <= PLAUSIBLE_LIMIT for v in geometry):
+            raise ValueError("cell_m or origin_m out of range")
     except (KeyError, TypeError, ValueError) as exc:
         raise LogFormatError(
             f"{where}: 'map' record needs shape [n_y, n_x], cell_m [L_x, L_y], "
@@ -192,6 +198,10 @@ def _arena_bounds(config: dict[str, Any], where: str) -> tuple[float, float, flo
         bounds = tuple(
             float(arena[k]) for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
         )
+        if not all(abs(v) <= PLAUSIBLE_LIMIT for v in bounds):
+            raise ValueError("out of range")
+        if not (bounds[1] > bounds[0] and bounds[3] > bounds[2]):
+            raise ValueError("empty arena")
     except (KeyError, TypeError, ValueError) as exc:
         raise LogFormatError(
             f"{where}: 'config' record needs config.arena x_min_m, x_max_m, y_min_m, y_max_m"

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+import random
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from companion.errors import LogFormatError
+from companion.report.flight_report import build_flight_figure
 from companion.report.log_data import load_flight
+from companion.report.snapshots import snapshot_indices
+from companion.report.summary_rows import summary_lines
 
 
 def test_load_flight_gives_one_array_entry_per_record(flight_log: Path) -> None:
@@ -79,3 +83,31 @@ def test_a_map_whose_p_disagrees_with_its_shape_is_rejected(
     bad.write_text("\n".join(lines) + "\n")
     with pytest.raises(LogFormatError, match=rf"bad_map.jsonl:{index + 1}: 'map' p has shape"):
         load_flight(bad)
+
+
+JUNK_VALUES = [None, "x", [], {}, -1, 0, 1e300, True, 3.5, [1, 2], {"x": 1}]
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_a_mangled_field_gives_a_flight_or_a_named_line_never_a_crash(
+    seed: int, synthetic_log: Path, tmp_path: Path
+) -> None:
+    """One field of one record replaced by junk: loads (and draws) or names its line."""
+    rng = random.Random(seed)
+    lines = synthetic_log.read_text(encoding="utf-8").splitlines()
+    index = rng.randrange(len(lines))
+    record = json.loads(lines[index])
+    key = rng.choice([k for k in record if k != "type"])
+    record[key] = rng.choice(JUNK_VALUES)
+    lines[index] = json.dumps(record)
+    log = tmp_path / "mangled.jsonl"
+    log.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    try:
+        flight = load_flight(log)
+    except LogFormatError as exc:
+        assert f"mangled.jsonl:{index + 1}:" in str(exc)
+        return
+    assert summary_lines(flight)
+    snapshot_indices(flight)
+    if seed < 3:  # drawing is slow: a few whole pictures are enough
+        build_flight_figure(flight)

@@ -226,6 +226,14 @@ class SitlAutopilot:
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
         default "POSCTL"), ``clear`` (end every live fault).
         """
+        try:
+            self._inject(fault, kw)
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"inject({fault!r}): missing or bad argument {exc}") from exc
+        log.info("sitl: injected %s %s at t=%.2f s", fault, kw or "", self.clock.sim_s())
+        self.publish_state_change()
+
+    def _inject(self, fault: str, kw: dict[str, Any]) -> None:
         now = self.clock.sim_s()
         f = self.faults
         duration = float(kw.get("duration_s", math.inf))
@@ -252,8 +260,6 @@ class SitlAutopilot:
             self.battery.drain_factor = 1.0
         else:
             raise ValueError(f"unknown fault {fault!r}")
-        log.info("sitl: injected %s %s at t=%.2f s", fault, kw or "", now)
-        self.publish_state_change()
 
     # ---------------------------------------------------------------- Host (protocol.py)
     def now(self) -> tuple[float, float]:
@@ -308,6 +314,12 @@ class SitlAutopilot:
     def ping_reply(self, msg: Any) -> Any:
         return mavlink.MAVLink_ping_message(msg.time_usec, msg.seq, msg.get_srcSystem(),
                                             msg.get_srcComponent())
+
+    def mission_count(self, request: Any) -> Any:
+        return mavlink.MAVLink_mission_count_message(
+            request.get_srcSystem(), request.get_srcComponent(), 0,
+            getattr(request, "mission_type", 0),
+        )
 
     def timesync_reply(self, ts1: int) -> Any:
         return mavlink.MAVLink_timesync_message(int(self.clock.sim_s() * 1e9), ts1)

@@ -144,7 +144,7 @@ class Commander:
                 or wall_s - sp.wall_s <= self._loss_min_wall_s)
 
     # ---------------------------------------------------------------- requests
-    def request_arm(self, now_s: float) -> int:
+    def request_arm(self, now_s: float, wall_s: float) -> int:
         if self.armed:
             return MAV_RESULT_ACCEPTED
         if self.faults.take_rejection("arm"):
@@ -155,6 +155,8 @@ class Commander:
             return self._deny("Arming denied: battery critically low")
         if self.airborne:
             return self._deny("Arming denied: not landed")
+        if self.mode is Px4Mode.OFFBOARD and not self.setpoint_fresh(now_s, wall_s):
+            return self._deny("Arming denied: no offboard signal")
         self.armed = True
         self.armed_at_s = now_s
         self.ever_airborne = False

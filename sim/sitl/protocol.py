@@ -82,6 +82,8 @@ class Host(Protocol):
 
     def ping_reply(self, msg: Any) -> Any: ...
 
+    def mission_count(self, request: Any) -> Any: ...
+
     def timesync_reply(self, ts1: int) -> Any: ...
 
 
@@ -110,6 +112,7 @@ class MessageHandler:
             "PARAM_REQUEST_LIST": self._param_list,
             "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
+            "MISSION_REQUEST_LIST": self._mission_list,
             "PING": self._ping,
             "TIMESYNC": self._timesync,
         }
@@ -152,7 +155,7 @@ class MessageHandler:
         now_s, wall_s = self.host.now()
         if cmd == MAV_CMD_COMPONENT_ARM_DISARM:
             if p[0] == 1.0:
-                return c.request_arm(now_s)
+                return c.request_arm(now_s, wall_s)
             if p[0] == 0.0:
                 return c.request_disarm(force=p[1] == FORCE_MAGIC)
             return MAV_RESULT_DENIED
@@ -274,6 +277,12 @@ class MessageHandler:
         yaw = msg.yaw if not msg.type_mask & 0x400 and _finite(msg.yaw) else None
         self.host.commander.on_setpoint(Target(position_ned=(n, e, d), yaw_rad=yaw),
                                         *self.host.now())
+
+    # ---------------------------------------------------------------- mission
+    def _mission_list(self, msg: Any, link: UdpLink) -> None:
+        """No mission on board: MISSION_COUNT 0 (ground stations ask on connect)."""
+        if _for_us(msg):
+            self.host.reply(link, self.host.mission_count(msg))
 
     # ---------------------------------------------------------------- link
     def _ping(self, msg: Any, link: UdpLink) -> None:

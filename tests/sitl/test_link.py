@@ -1,5 +1,5 @@
-"""The link: udpout:// clients, the ground-station stream, parameters, info, unknown
-commands, simulated timestamps, GPS positioning and the preflight auto-disarm."""
+"""The link: udpout:// clients, the ground-station stream, parameters, info, mission list,
+unknown commands, simulated timestamps, GPS positioning and the preflight auto-disarm."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 from mavsdk.asyncio.plugins.info import InfoAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkMessage
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FixType
 from pymavlink.dialects.v20 import development as mavlink
@@ -39,6 +40,7 @@ def test_udpout_client_params_info_unsupported_command_and_simulated_time(
                                         "command": 31010, "confirmation": 0,
                                         **{f"param{i}": 0.0 for i in range(1, 8)}})))
             gps = await c.telemetry.gps_info()
+            mission = await MissionRawAsync(c.system).download_mission()
             rec = sitl_env.Recorder(c, ["ATTITUDE"])
             await asyncio.sleep(0.2)
             w0 = time.monotonic()
@@ -54,13 +56,14 @@ def test_udpout_client_params_info_unsupported_command_and_simulated_time(
             return {"names": {p.name for p in all_params.float_params + all_params.int_params},
                     "loss_t": loss_t, "autostart": autostart, "version": version,
                     "ack": json.loads(ack.fields_json), "gps": gps, "stamps": stamps,
-                    "wall": wall, "disarm_wall": time.monotonic() - t_arm}
+                    "wall": wall, "disarm_wall": time.monotonic() - t_arm, "mission": mission}
 
     r = asyncio.run(main())
     assert {"MIS_TAKEOFF_ALT", "COM_OF_LOSS_T", "COM_DISARM_LAND", "NAV_DLL_ACT"} <= r["names"]
     assert r["loss_t"] == 1.0 and r["autostart"] == 10040  # INT32 read back bytewise
     assert r["version"].flight_sw_major >= 1
     assert r["ack"]["command"] == 31010 and r["ack"]["result"] == 3  # UNSUPPORTED, not silence
+    assert list(r["mission"]) == []  # no mission on board, answered, not timed out
     assert r["gps"].fix_type == FixType.FIX_3D and r["gps"].num_satellites > 5
     sim_elapsed_s = (r["stamps"][-1] - r["stamps"][0]) / 1000.0
     assert sim_elapsed_s / r["wall"] == pytest.approx(k, rel=0.25)

@@ -1,4 +1,5 @@
-"""The stand-in's pure parts: fault spec, frames, PX4 modes, parameters, dynamics, setpoints."""
+"""The stand-in's pure parts: fault spec, frames, PX4 modes, parameters, dynamics,
+setpoints, the commander's rules."""
 
 from __future__ import annotations
 
@@ -11,8 +12,15 @@ from pymavlink.dialects.v20 import development as mavlink
 from companion.config import ArenaConfig
 from companion.frames import arena_to_ned, arena_vector_to_ned, ned_to_arena, ned_vector_to_arena
 from sim.sitl import FaultSpec
+from sim.sitl.battery import Battery
+from sim.sitl.commander import (
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_TEMPORARILY_REJECTED,
+    Commander,
+    LandedState,
+)
 from sim.sitl.dynamics import DynamicsParams, Limits, QballDynamics, Target
-from sim.sitl.faults import Window
+from sim.sitl.faults import FaultState, Window
 from sim.sitl.modes import Px4Mode, base_mode
 from sim.sitl.params import int32_to_wire, px4_params, wire_to_int32
 from sim.sitl.protocol import local_target
@@ -190,3 +198,57 @@ def test_body_velocity_setpoint_is_rotated_by_the_heading() -> None:
 )
 def test_unusable_setpoints_are_dropped(mask: int, frame: int, x: float) -> None:
     assert local_target(_setpoint(mask, frame=frame, x=x), yaw_rad=0.0) is None
+
+
+# ------------------------------------------------------------------ commander
+def _commander() -> tuple[Commander, list[str]]:
+    texts: list[str] = []
+    params = px4_params(takeoff_alt_m=0.7, xy_speed_mps=0.15, z_speed_mps=0.15,
+                        yaw_rate_degps=15.0, offboard_loss_s=1.0, disarm_land_s=2.0,
+                        disarm_preflight_s=10.0, battery_low=0.15, battery_critical=0.07)
+    dyn = QballDynamics(DynamicsParams(0.3, 1.5, 0.0, 0.0, 2.0), np.random.default_rng(0),
+                        (1.0, 1.0, 0.0))
+    battery = Battery(0.004, 0.0004, 3, 2500.0)
+    c = Commander(params, dyn, battery, FaultState(), (1.0, 1.0, 0.0),
+                  lambda sev, text: texts.append(text), offboard_loss_min_wall_s=0.0)
+    return c, texts
+
+
+def _fly(c: Commander, t0: float, seconds: float) -> float:
+    t = t0
+    for _ in range(int(seconds / 0.02)):
+        t += 0.02
+        c.dyn.step(0.02, c.control_target(), c.limits, motors_on=c.armed)
+        c.update(t, t)
+    return t
+
+
+def test_commander_answers_like_px4_and_repeats_are_accepted() -> None:
+    c, texts = _commander()
+    assert c.request_takeoff(None) == MAV_RESULT_TEMPORARILY_REJECTED  # disarmed
+    for mode in (Px4Mode.POSCTL, Px4Mode.MANUAL, Px4Mode.MISSION):
+        assert c.request_mode(mode, 0.0, 0.0) == MAV_RESULT_TEMPORARILY_REJECTED
+    assert c.request_mode(Px4Mode.OFFBOARD, 0.0, 0.0) == MAV_RESULT_TEMPORARILY_REJECTED
+    assert texts[-1] == "Switching to Offboard is currently not available"
+    assert c.request_arm(0.0, 0.0) == c.request_arm(0.0, 0.0) == MAV_RESULT_ACCEPTED
+    assert c.request_takeoff(None) == c.request_takeoff(None) == MAV_RESULT_ACCEPTED
+    t = _fly(c, 0.0, 8.0)  # 0.7 m at 0.15 m/s
+    assert c.mode is Px4Mode.HOLD and c.landed_state is LandedState.IN_AIR
+    assert c.dyn.altitude_m == pytest.approx(0.7, abs=0.03)
+    assert c.request_disarm(force=False) == MAV_RESULT_TEMPORARILY_REJECTED
+    assert texts[-1] == "Disarming denied: not landed"
+    assert c.request_land() == c.request_land() == MAV_RESULT_ACCEPTED
+    assert c.landed_state is LandedState.LANDING
+    t = _fly(c, t, 6.0)
+    assert c.landed_state is LandedState.ON_GROUND and c.armed  # 2 s still to go
+    _fly(c, t, 2.1)
+    assert not c.armed and c.mode is Px4Mode.HOLD and "Disarmed by landing" in texts
+
+
+def test_commander_refuses_to_arm_in_offboard_without_signal() -> None:
+    c, _ = _commander()
+    c.on_setpoint(Target(position_ned=(1.0, 1.0, -0.5)), 0.0, 0.0)
+    assert c.request_mode(Px4Mode.OFFBOARD, 0.5, 0.5) == MAV_RESULT_ACCEPTED
+    assert c.request_arm(3.0, 3.0) == MAV_RESULT_TEMPORARILY_REJECTED  # signal 3 s old
+    c.on_setpoint(Target(position_ned=(1.0, 1.0, -0.5)), 3.0, 3.0)
+    assert c.request_arm(3.1, 3.1) == MAV_RESULT_ACCEPTED

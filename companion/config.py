@@ -363,7 +363,7 @@ class SitlConfig(_Model):
     )
     disarm_land_s: float = Field(2.0, ge=0.0, description="COM_DISARM_LAND, 0 = off")
     disarm_preflight_s: float = Field(10.0, ge=0.0, description="COM_DISARM_PRFLT, 0 = off")
-    gas_rate_hz: float = Field(4.0, gt=0.0, le=50.0, description="per simulated second")
+    gas_rate_hz: float = Field(10.0, gt=0.0, le=50.0, description="per simulated second")
     wind_rate_hz: float = Field(2.0, gt=0.0, le=50.0, description="per simulated second")
     telemetry_rate_scale: float = Field(
         1.0, gt=0.0, le=2.0, description="multiplies every stream rate (PX4-like at 1)"

@@ -39,7 +39,7 @@ class SitlOptions:
     offboard_loss_min_wall_s: float = 0.3
     disarm_land_s: float = 2.0
     disarm_preflight_s: float = 10.0
-    gas_rate_hz: float = 4.0
+    gas_rate_hz: float = 10.0
     wind_rate_hz: float = 2.0
     telemetry_rate_scale: float = 1.0
     battery_cells: int = 3

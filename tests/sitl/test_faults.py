@@ -100,7 +100,8 @@ def test_gas_and_wind_faults_and_the_arena_frame(
     # the reading is the world at the vehicle's arena position (1, 1) at simulated time t
     for g in clean:
         assert g["value"] == pytest.approx(11.0 + g["time_boot_ms"] / 1000.0, abs=0.02)
-    assert len(clean) >= 0.7 * 3.5 * opts.gas_rate_hz  # per simulated second
+    span_s = (clean[-1]["time_boot_ms"] - clean[0]["time_boot_ms"]) / 1000.0
+    assert (len(clean) - 1) / span_s == pytest.approx(opts.gas_rate_hz, rel=0.2)  # per sim. s
     nan_window = [g for g in gas if 4100 <= g["time_boot_ms"] < 6900]
     assert nan_window and all(g["value"] is None for g in nan_window)  # NaN -> JSON null
     stuck = [f["value"] for _, n, f in r["phases"]["gas_stuck"] if n == "NAMED_VALUE_FLOAT"]

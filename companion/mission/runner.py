@@ -103,6 +103,7 @@ class MissionRunner:
         self._progress_wall_s = time.monotonic()
         self._wall_start_s = time.monotonic()
         self._tick_s = 1.0 / cfg.vehicle.setpoint_rate_hz
+        self._survey_start_s: float | None = None  # mission time the search began
 
     # ------------------------------------------------------------------ outside requests
 
@@ -303,6 +304,7 @@ class MissionRunner:
 
     async def _mission(self) -> None:
         self._set_phase(Phase.SURVEY)
+        self._survey_start_s = self._t()
         self.control.watch_sensors = True
         self.supervisor.sensor_watch.reset()
         vc = self.cfg.vehicle
@@ -486,6 +488,13 @@ class MissionRunner:
             wall_time_s=time.monotonic() - self._wall_start_s,
             speed_factor=self.clock.rate,
         )
+        if self._survey_start_s is not None:
+            # Like the batch simulator, whose mission starts in the air at the start point:
+            # the search's times count from the survey's start, not from CONNECT.
+            t0 = self._survey_start_s
+            rec.update(survey_start_s=t0, time_s=max(0.0, rec["time_s"] - t0))
+            if rec.get("time_to_localize_s") is not None:
+                rec["time_to_localize_s"] = max(0.0, rec["time_to_localize_s"] - t0)
         if self.scenario_record is not None:
             rec.update(scenario=self.scenario_record["name"],
                        wind=self.scenario_record["wind_kind"], seed=self.scenario_record["seed"])

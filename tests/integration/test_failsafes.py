@@ -60,6 +60,20 @@ def test_a_cut_link_lands_when_the_config_says_land(qball: Config, tmp_path: Pat
     assert landed(flight)
 
 
+def test_a_link_that_stays_down_past_the_resume_timeout_lands_once_it_answers(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def cut(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "cut", duration_s=40.0)  # 8 s of wall time at 5x
+
+    cfg = short(qball, 6, failsafe={"heartbeat_resume_timeout_s": 1.0})
+    flight = fly(cfg, tmp_path, during=cut)
+    assert flight.actions("link") == ["pause", "land"]
+    assert flight.summary["stop_reason"] == "link_lost"
+    assert landed(flight)
+
+
 def test_offboard_refused_a_few_times_is_retried_and_the_mission_flies(
     qball: Config, tmp_path: Path
 ) -> None:

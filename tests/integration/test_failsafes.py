@@ -47,6 +47,24 @@ def test_a_cut_link_pauses_the_mission_and_it_resumes_when_the_link_is_back(
     assert landed(flight)
 
 
+def test_the_autopilot_dropping_out_of_offboard_on_a_short_gap_is_flown_through(
+    qball: Config, tmp_path: Path
+) -> None:
+    texts: list[str] = []
+
+    async def gap(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "cut", duration_s=7.5)  # 1.5 s wall: under heartbeat_loss_s
+        await wait_for(lambda: sitl.vehicle_state().failsafe, 10.0, "the offboard failsafe")
+        texts.append("failsafe seen")
+
+    flight = fly(short(qball, 3), tmp_path, during=gap)
+    assert texts == ["failsafe seen"]  # the autopilot did leave OFFBOARD (POSCTL)
+    assert "stop_commanding" not in flight.actions("mode")
+    assert flight.summary["status"] == "completed"
+    assert landed(flight)
+
+
 def test_a_cut_link_lands_when_the_config_says_land(qball: Config, tmp_path: Path) -> None:
     async def cut(runner: MissionRunner, sitl: SitlThread) -> None:
         await wait_phase(runner, Phase.SURVEY)

@@ -65,6 +65,34 @@ def test_the_autopilot_dropping_out_of_offboard_on_a_short_gap_is_flown_through(
     assert landed(flight)
 
 
+def test_offboard_lost_by_the_autopilot_itself_stops_commanding(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def drop(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "drop_setpoints", duration_s=10.0)  # PX4: OFFBOARD -> POSCTL
+
+    flight = fly(short(qball, 8), tmp_path, during=drop)
+    assert flight.actions("mode") == ["stop_commanding"]
+    assert flight.summary["stop_reason"] == "left_offboard"
+    assert flight.summary["end_action"] == "none"
+    assert flight.after.armed  # in the autopilot's hands, not landed by us
+
+
+def test_offboard_lost_and_regained_by_the_autopilot_resumes_when_allowed(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def drop(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "drop_setpoints", duration_s=5.0)
+
+    cfg = short(qball, 3, failsafe={"resume_after_pilot": True})
+    flight = fly(cfg, tmp_path, during=drop)
+    assert flight.actions("mode") == ["stop_commanding_wait", "resume"]
+    assert flight.summary["status"] == "completed"
+    assert landed(flight)
+
+
 def test_a_cut_link_lands_when_the_config_says_land(qball: Config, tmp_path: Path) -> None:
     async def cut(runner: MissionRunner, sitl: SitlThread) -> None:
         await wait_phase(runner, Phase.SURVEY)

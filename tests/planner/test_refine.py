@@ -59,8 +59,9 @@ def test_refinement_surges_upwind_while_the_plume_goes_on() -> None:
     p = np.array([0.2, 1.0])
     # across pass (reposition + pass), then the upwind pass (reposition + pass)
     for _ in range(4):
-        p = ref.next_point(p, b, UPWIND, tail_ratio=0.0)
-        assert p is not None
+        q = ref.next_point(p, b, UPWIND, tail_ratio=0.0)
+        assert q is not None
+        p = q
     surge = ref.next_point(p, b, UPWIND, tail_ratio=0.9)  # still in the plume
     assert surge is not None
     np.testing.assert_allclose(surge - p, [0.3, 0.0], atol=1e-9)

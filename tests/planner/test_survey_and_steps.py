@@ -17,17 +17,23 @@ from companion.planner.survey import Survey
 FENCE = Geofence.from_arena((0.0, 2.0, 0.0, 2.0), margin_m=0.05, gamma_m=0.3)
 
 
+def _point(survey: Survey, x: float, y: float) -> tuple[float, float]:
+    p = survey.next_point(np.array([x, y]))
+    assert p is not None
+    return (float(p[0]), float(p[1]))
+
+
 def test_survey_hands_out_its_points_in_order_then_is_done() -> None:
     survey = Survey([(1.3, 1.0), (1.0, 1.3)], FENCE, 0.3)
-    np.testing.assert_allclose(survey.next_point(np.array([1.0, 1.0])), [1.3, 1.0])
-    np.testing.assert_allclose(survey.next_point(np.array([1.3, 1.0])), [1.0, 1.3])
+    assert _point(survey, 1.0, 1.0) == pytest.approx((1.3, 1.0))
+    assert _point(survey, 1.3, 1.0) == pytest.approx((1.0, 1.3))
     assert survey.next_point(np.array([1.0, 1.3])) is None
     assert survey.done
 
 
 def test_survey_skips_points_closer_than_gamma_and_pulls_others_inside_the_fence() -> None:
     survey = Survey([(1.1, 1.0), (2.5, 1.0)], FENCE, 0.3)
-    np.testing.assert_allclose(survey.next_point(np.array([1.0, 1.0])), [1.95, 1.0])
+    assert _point(survey, 1.0, 1.0) == pytest.approx((1.95, 1.0))
 
 
 def test_leg_mean_is_normalised_into_one_over_cap_to_one() -> None:

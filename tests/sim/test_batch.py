@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -37,10 +38,10 @@ def test_simulate_writes_a_valid_and_complete_flight_log(
     assert rc == (0 if summary["success"] else 1)
     assert records[0]["type"] == "config" and records[-1]["type"] == "summary"
     assert records[0]["config"]["planner"]["name"] == "isa-lmls"
-    by_type: dict[str, list[dict[str, object]]] = {}
+    by_type: dict[str, list[dict[str, Any]]] = {}
     for r in records:
         by_type.setdefault(str(r["type"]), []).append(r)
-    times = [float(r["t"]) for r in records]  # type: ignore[arg-type]
+    times = [float(r["t"]) for r in records]
     assert times == sorted(times)
     for s in by_type["sample"]:
         assert {"x", "y", "reading", "detection", "wind_u", "wind_v"} <= s.keys()
@@ -50,9 +51,9 @@ def test_simulate_writes_a_valid_and_complete_flight_log(
     assert all({"x", "y"} <= w.keys() for w in waypoints)
     assert len(by_type["map"]) >= len(waypoints)
     for m in by_type["map"]:
-        n_y, n_x = m["shape"]  # type: ignore[misc]
-        assert len(m["p"]) == n_y and len(m["p"][0]) == n_x  # type: ignore[arg-type,index]
-        assert math.isclose(sum(map(sum, m["p"])), 1.0, rel_tol=1e-9)  # type: ignore[arg-type]
+        n_y, n_x = m["shape"]
+        assert len(m["p"]) == n_y and len(m["p"][0]) == n_x
+        assert math.isclose(sum(map(sum, m["p"])), 1.0, rel_tol=1e-9)
         assert m["cell_m"] == [0.1, 0.1] and m["origin_m"] == [0.0, 0.0]
     assert by_type["estimate"] and {"x", "y"} <= by_type["estimate"][-1].keys()
     assert [p["phase"] for p in by_type["phase"]] == ["survey", "seek", "done"]

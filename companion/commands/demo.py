@@ -26,7 +26,9 @@ log = logging.getLogger(__name__)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=str(default_config_path()), help="TOML config")
-    parser.add_argument("--scenario", default="exp1", choices=("exp1", "exp2", "exp3", "random"))
+    from sim.scenarios import SCENARIO_NAMES
+
+    parser.add_argument("--scenario", default="exp1", choices=SCENARIO_NAMES)
     parser.add_argument("--speed-factor", type=float, default=5.0,
                         help="stand-in time per wall second (default 5)")
     parser.add_argument("--log-dir", help="flight log directory (default: logging.log_dir)")

@@ -27,9 +27,11 @@ HELP = "fly a mission on a real or SITL vehicle through MAVSDK"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=str(default_config_path()), help="TOML config")
+    from sim.scenarios import SCENARIO_NAMES
+
     parser.add_argument(
         "--scenario",
-        choices=("exp1", "exp2", "exp3", "random"),
+        choices=SCENARIO_NAMES,
         help="simulated world and truth (default: the config's, when a sensor is virtual)",
     )
     parser.add_argument("--log-dir", help="flight log directory (default: logging.log_dir)")

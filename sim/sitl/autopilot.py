@@ -9,9 +9,9 @@ Which clock runs what:
 * **wall time**: the telemetry stream rates (HEARTBEAT stays 1 Hz, inside MAVSDK's 3 s
   heartbeat timeout at any K), link latency, and the floor under the offboard-loss timer.
 
-State changes (arm, disarm, mode, landed state, failsafe) send a HEARTBEAT at once (and an
-EXTENDED_SYS_STATE when the landed state changed, a SYS_STATUS when the failsafe did), so a
-client sees them without waiting for the 1 Hz streams.
+State changes go out at once, so a client sees them without waiting for the 1 Hz streams:
+a HEARTBEAT on arm, disarm, mode change or failsafe; an EXTENDED_SYS_STATE when the landed
+state changes; a SYS_STATUS when the failsafe starts or ends.
 """
 
 from __future__ import annotations
@@ -422,11 +422,15 @@ class SitlAutopilot:
         key = self._state_key()
         if key != self._last_key:
             old, self._last_key = self._last_key, key
-            self._send_state(landed=key[2] != old[2], status=key[3] != old[3])
+            self._send_state(heartbeat=key[:2] != old[:2] or key[3] != old[3],
+                             landed=key[2] != old[2], status=key[3] != old[3])
 
-    def _send_state(self, landed: bool = True, status: bool = False) -> None:
-        """HEARTBEAT now; EXTENDED_SYS_STATE / SYS_STATUS too if what they carry changed."""
-        self.broadcast(self.telemetry.build("HEARTBEAT"))
+    def _send_state(self, heartbeat: bool = True, landed: bool = True,
+                    status: bool = False) -> None:
+        """What changed, now: HEARTBEAT (arming, mode, failsafe), EXTENDED_SYS_STATE (landed
+        state), SYS_STATUS (failsafe: the PREARM health bit)."""
+        if heartbeat:
+            self.broadcast(self.telemetry.build("HEARTBEAT"))
         if landed:
             self.broadcast(self.telemetry.build("EXTENDED_SYS_STATE"))
         if status:

@@ -159,7 +159,7 @@ class RecordingProxy(asyncio.DatagramProtocol):
 async def _fly_like_the_capture(c: Any, sitl: Any, k: float) -> None:
     t = c.telemetry
     await c.wait_until(t.health_all_ok, bool, 10.0)
-    await asyncio.sleep(3.0)  # idle, connected
+    await asyncio.sleep(5.0)  # idle, connected
     await c.action.set_takeoff_altitude(0.4)
     assert await c.action.get_takeoff_altitude() == pytest.approx(0.4)
     await c.action.arm()
@@ -235,6 +235,7 @@ def test_stand_in_sends_what_px4_sent_at_px4_rates_with_px4_answers(
     bad = []
     for name in sorted(px4_used - ON_DEMAND):
         px4_whole, our_whole = _rate(px4["times"][name], px4_span), _rate(our_times[name], our_span)
+        print(f"rate {name:<22} PX4 {px4_whole:6.2f} Hz  stand-in {our_whole:6.2f} Hz (whole)")
         if not px4_whole / 2 <= our_whole <= px4_whole * 2:
             bad.append(f"{name} whole flight: PX4 {px4_whole:.2f} Hz, stand-in {our_whole:.2f} Hz")
         for phase in ("idle", "offboard"):

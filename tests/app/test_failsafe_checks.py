@@ -1,4 +1,4 @@
-"""Failsafe building blocks: edges of a watched condition, the fence, the carrot."""
+"""Failsafe building blocks: edges of a watched condition, the fence, the carrot, the track."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import pytest
 from companion.config import ArenaConfig
 from companion.mission.carrot import step_towards
 from companion.mission.failsafes import Edge, Geofence, Watch, below_reserve
+from companion.mission.sampling import Track
 
 
 def test_watch_reports_entered_expired_once_and_cleared() -> None:
@@ -61,3 +62,15 @@ def test_the_carrot_moves_at_most_one_step_per_axis_and_stops_on_target() -> Non
     for _ in range(20):
         p = step_towards(p, (0.5, 0.3), 0.1)
     assert p == (0.5, 0.3)
+
+
+def test_a_reading_is_placed_where_the_vehicle_was_when_it_was_taken() -> None:
+    track = Track(max_points=4)
+    assert track.at(1.0) is None
+    for t, x in [(0.0, 0.0), (1.0, 0.1), (2.0, 0.3), (1.5, 9.9)]:  # the last is out of order
+        track.add(t, x, 1.0)
+    assert track.at(1.5) == pytest.approx((0.2, 1.0))
+    assert track.at(-1.0) == (0.0, 1.0) and track.at(5.0) == (0.3, 1.0)
+    for t in (3.0, 4.0, 5.0):
+        track.add(t, t, 1.0)
+    assert track.at(0.5) == (0.3, 1.0)  # only the last 4 positions are kept

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.text import Text
 
 from companion.config import Config, default_config_path, load_config
 from companion.flight_log import FlightLogWriter
@@ -191,7 +192,7 @@ def _render(log_path: Path, out: Path) -> Rendered:
     flight = load_flight(log_path)
     fig = build_flight_figure(flight)
     fig.savefig(out, format="png")
-    texts = [t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    texts = [a.get_text() for a in fig.findobj(Text) if isinstance(a, Text)]
     return Rendered(flight, out, texts)
 
 

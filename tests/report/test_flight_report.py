@@ -13,7 +13,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 from matplotlib.image import imread
+from matplotlib.text import Text
 
 from companion.report.flight_report import build_flight_figure
 from companion.report.log_data import FlightData, MapSnapshot, load_flight
@@ -21,6 +23,11 @@ from companion.report.snapshots import colour_decades, snapshot_indices
 from companion.report.summary_rows import CUT_SHORT_NOTE
 
 MIN_PIXEL_STD = 0.05  # a blank or single-colour image has ~0
+
+
+def figure_texts(fig: Figure) -> list[str]:
+    """Every text on a figure: titles, labels, legend entries, annotations."""
+    return [a.get_text() for a in fig.findobj(Text) if isinstance(a, Text)]
 
 
 def assert_png_is_a_picture(path: Path, min_size: tuple[int, int] = (1200, 800)) -> None:
@@ -91,7 +98,7 @@ def test_failsafes_are_marked_and_counted(synthetic_log: Path, tmp_path: Path) -
     log = tmp_path / "failsafe.jsonl"
     log.write_text("\n".join(lines) + "\n", encoding="utf-8")
     fig = build_flight_figure(load_flight(log))
-    texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    texts = figure_texts(fig)
     assert any("1 (geofence)" in text for text in texts)
     assert "failsafe (1)" in texts
 
@@ -101,7 +108,7 @@ def test_a_flown_log_shows_every_phase_and_the_loop_lag(flown_log: Path) -> None
     assert [name for _, name in flight.phases] == [
         "CONNECT", "PREFLIGHT", "TAKEOFF", "SURVEY", "SEEK", "FINISH", "LAND"]
     fig = build_flight_figure(flight)
-    texts = [a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    texts = figure_texts(fig)
     block = "\n".join(texts)
     assert "4.2 ms" in block and "heartbeat_lost" in block
 
@@ -114,7 +121,7 @@ def test_a_recorded_flight_through_mavsdk_renders(recorded_flown_log: Path, tmp_
     fig = build_flight_figure(flight)
     fig.savefig(tmp_path / "flown.png")
     assert_png_is_a_picture(tmp_path / "flown.png")
-    texts = "\n".join(a.get_text() for a in fig.findobj(lambda a: hasattr(a, "get_text")))
+    texts = "\n".join(figure_texts(fig))
     assert f"{flight.summary['loop_lag_p99_ms']:.1f} ms" in texts
 
 
@@ -169,11 +176,11 @@ def test_maps_are_drawn_in_the_arena_frame_rows_y_columns_x(tmp_path: Path) -> N
                 wind_v=0.0)
         w.write("map", 1.0, shape=[20, 20], cell_m=[0.1, 0.1], origin_m=[0.0, 0.0], p=p)
     fig = build_flight_figure(load_flight(log))
-    images = [im for im in fig.findobj(AxesImage) if im.get_array().shape == (20, 20)]
-    snapshot = next(im for im in images if float(np.ma.max(im.get_array())) == 1.0
-                    and np.ma.count(im.get_array()) == 400)
+    arrays = [(im, im.get_array()) for im in fig.findobj(AxesImage) if isinstance(im, AxesImage)]
+    snapshot, data = next((im, a) for im, a in arrays if a is not None and a.shape == (20, 20)
+                          and float(np.ma.max(a)) == 1.0 and np.ma.count(a) == 400)
     x_left, x_right, y_bottom, y_top = snapshot.get_extent()
-    row, col = np.unravel_index(int(np.ma.argmax(snapshot.get_array())), (20, 20))
+    row, col = np.unravel_index(int(np.ma.argmax(data)), (20, 20))
     assert snapshot.origin == "lower"
     x_peak = x_left + (col + 0.5) * (x_right - x_left) / 20
     y_peak = y_bottom + (row + 0.5) * (y_top - y_bottom) / 20

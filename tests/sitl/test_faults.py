@@ -203,3 +203,33 @@ def test_flight_faults_offboard_rejection_glitch_and_pilot_takeover(
     north, east, down = r["landed"]
     assert (north, east) == pytest.approx((r["n"], r["e"]), abs=0.06)
     assert down > -0.03
+
+
+def test_scheduled_glitch_low_battery_and_cut_happen_at_their_simulated_times(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    spec = FaultSpec.parse("glitch=1.0:0.2:-0.1,low_battery=1.5,cut=2:100")
+    opts = make_opts(cfg, speed_factor=K, faults=spec, position_noise_m=0.0)
+
+    async def main() -> dict[str, Any]:
+        async with sitl_env.running(cfg, opts) as sitl:
+            link = sitl._links[0]
+            await asyncio.sleep(0.9 / K)
+            before, sent_before = sitl.vehicle_state(), link.tx_datagrams
+            await asyncio.sleep(1.5 / K)  # to 2.4 s simulated
+            after, sent_cut, dropped_cut = sitl.vehicle_state(), link.tx_datagrams, link.dropped
+            await asyncio.sleep(0.5)
+            return {"before": before, "after": after, "sent_before": sent_before,
+                    "sent_cut": sent_cut, "sent_end": link.tx_datagrams,
+                    "dropped_cut": dropped_cut, "dropped_end": link.dropped}
+
+    r = asyncio.run(main())
+    before, after = r["before"], r["after"]
+    assert before.sim_time_s < 1.0 and before.est_north_m == before.north_m
+    assert 2.0 < after.sim_time_s < 3.0
+    assert (after.est_north_m - after.north_m, after.est_east_m - after.east_m) == \
+        pytest.approx((0.2, -0.1))
+    assert before.battery_remaining > 0.99 and after.battery_remaining < 0.15
+    assert r["sent_cut"] > r["sent_before"]  # streaming until 2 s ...
+    assert r["sent_end"] == r["sent_cut"]  # ... and nothing during the cut
+    assert r["dropped_end"] > r["dropped_cut"] + 100

@@ -95,6 +95,7 @@ class SitlAutopilot:
         self._streams: dict[int, dict[str, list[float]]] = {}
         self._pool: ThreadPoolExecutor | None = None
         self._started = False
+        self._ever_started = False
         self._last_key: tuple[Any, ...] = ()
         self._sim_last_s = 0.0
         self._peers_seen: set[tuple[int, int, int]] = set()
@@ -135,9 +136,19 @@ class SitlAutopilot:
         return self._scenario
 
     async def start(self) -> None:
-        """Build the world (off the loop), open the links, start flying."""
+        """Build the world (off the loop), open the links, start flying (once per object)."""
         if self._started:
             return
+        if self._ever_started:
+            raise RuntimeError("a SitlAutopilot starts once; make a new one")
+        self._ever_started = True
+        try:
+            await self._start()
+        except BaseException:
+            await self.stop()
+            raise
+
+    async def _start(self) -> None:
         loop = asyncio.get_running_loop()
         if self._scenario is None:
             from sim.scenarios import make_scenario
@@ -194,6 +205,8 @@ class SitlAutopilot:
         await self.stop()
 
     def vehicle_state(self) -> VehicleState:
+        if not self._ever_started:
+            raise RuntimeError("the SITL stand-in has not been started")
         c, d = self.commander, self.dyn
         x, y = ned_to_arena(self.cfg.arena, float(d.position[0]), float(d.position[1]))
         return VehicleState(

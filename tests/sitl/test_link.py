@@ -103,3 +103,16 @@ def test_ground_station_port_gets_the_stream_and_its_commands_are_answered(
     assert (hb.type, hb.autopilot, hb.get_srcSystem(), hb.get_srcComponent()) == (2, 12, 1, 1)
     assert (acks[0].command, acks[0].result, acks[0].target_system,
             acks[0].target_component) == (512, 0, 255, 190)
+
+
+def test_a_busy_port_fails_the_start_cleanly(cfg: Any, make_opts: Any, sitl_env: Any) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        port = busy.getsockname()[1]
+
+        async def main() -> None:
+            async with sitl_env.running(cfg, make_opts(cfg, port=port)):
+                pass
+
+        with pytest.raises(OSError):
+            asyncio.run(main())

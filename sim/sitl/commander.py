@@ -293,6 +293,8 @@ class Commander:
     def _auto_disarm(self, now_s: float) -> None:
         if self.airborne:
             return
+        if self.mode is Px4Mode.LAND and self.landed_at_s is None:
+            self.landed_at_s = now_s  # LAND on the ground: the land detector says landed
         disarm_land_s = self.params.get("COM_DISARM_LAND")
         preflight_s = self.params.get("COM_DISARM_PRFLT")
         if self.landed_at_s is not None and disarm_land_s > 0.0:

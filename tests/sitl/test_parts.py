@@ -245,6 +245,16 @@ def test_commander_answers_like_px4_and_repeats_are_accepted() -> None:
     assert not c.armed and c.mode is Px4Mode.HOLD and "Disarmed by landing" in texts
 
 
+def test_commander_disarms_two_seconds_after_a_land_request_on_the_ground() -> None:
+    c, _ = _commander()
+    assert c.request_arm(0.0, 0.0) == MAV_RESULT_ACCEPTED
+    assert c.request_land() == MAV_RESULT_ACCEPTED
+    t = _fly(c, 0.0, 1.9)
+    assert c.armed
+    _fly(c, t, 0.2)
+    assert not c.armed
+
+
 def test_commander_refuses_to_arm_in_offboard_without_signal() -> None:
     c, _ = _commander()
     c.on_setpoint(Target(position_ned=(1.0, 1.0, -0.5)), 0.0, 0.0)

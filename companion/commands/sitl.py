@@ -13,9 +13,14 @@ import logging
 import signal
 import sys
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
-from companion.config import default_config_path, load_config
+from companion.config import Config, default_config_path, load_config
 from companion.errors import ConfigError
+
+if TYPE_CHECKING:
+    from sim.scenarios import Scenario
+    from sim.sitl import SitlOptions
 
 HELP = "run the SITL stand-in autopilot with its simulated world until Ctrl-C"
 
@@ -57,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         opts = SitlOptions.from_config(cfg)
         if args.faults is not None:
             overrides["faults"] = FaultSpec.parse(args.faults)
-        opts = replace(opts, **overrides)  # type: ignore[arg-type]
+        opts = replace(opts, **overrides)  # type: ignore[arg-type]  # checked in __post_init__
     except ValueError as exc:
         raise ConfigError(f"companion sitl: {exc}") from exc
     try:
@@ -67,21 +72,23 @@ def run(args: argparse.Namespace) -> int:
         return 1
 
 
-async def _serve(cfg: object, scenario: object, opts: object, status_interval_s: float) -> int:
+async def _serve(
+    cfg: Config, scenario: Scenario, opts: SitlOptions, status_interval_s: float
+) -> int:
     from sim.sitl import SitlAutopilot
 
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
-    sitl = SitlAutopilot(cfg, scenario, opts)  # type: ignore[arg-type]
+    sitl = SitlAutopilot(cfg, scenario, opts)
     await sitl.start()
     try:
         o = sitl.opts
         gcs = f", ground station on {o.host}:{o.gcs_port}" if o.gcs_port else ""
         print(f"sitl: up; connect MAVSDK with {sitl.client_url} "
               f"(or udpout://{o.host}:{sitl.local_port}){gcs}; "
-              f"scenario {getattr(scenario, 'name', '?')}, speed x{o.speed_factor:g}, "
+              f"scenario {scenario.name}, speed x{o.speed_factor:g}, "
               f"faults: {str(o.faults) or 'none'}", flush=True)
         while not stop.is_set():
             timeout = status_interval_s if status_interval_s > 0 else None

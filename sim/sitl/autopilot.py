@@ -29,6 +29,7 @@ from pymavlink.dialects.v20 import development as mavlink
 
 from companion.config import Config
 from companion.frames import arena_to_ned, ned_to_arena
+from sim.scenarios import Scenario
 from sim.sitl.battery import Battery
 from sim.sitl.clock import SimClock
 from sim.sitl.commander import Commander
@@ -82,7 +83,7 @@ class SitlAutopilot:
     def __init__(
         self,
         cfg: Config,
-        scenario: Any = None,
+        scenario: Scenario | None = None,
         opts: SitlOptions | None = None,
         world: WorldModel | None = None,
     ) -> None:
@@ -132,7 +133,7 @@ class SitlAutopilot:
         return self.clock.sim_s() if self._started else 0.0
 
     @property
-    def scenario(self) -> Any:
+    def scenario(self) -> Scenario | None:
         return self._scenario
 
     async def start(self) -> None:
@@ -341,22 +342,21 @@ class SitlAutopilot:
     def _build_world(self) -> WorldModel:
         from sim.world import build_world
 
+        assert self._scenario is not None  # start() made one
         world: WorldModel = build_world(self.cfg, self._scenario)
         x, y = self._start_xy()
         world.concentration(x, y, 0.0)  # spin the plume up before the clock starts
         return world
 
     def _start_xy(self) -> tuple[float, float]:
-        sc = self._scenario
-        x = getattr(sc, "start_x_m", None)
-        y = getattr(sc, "start_y_m", None)
-        if x is None or y is None:
+        """The scenario's start (the arena's start when there is no scenario)."""
+        if self._scenario is None:
             return self.cfg.arena.start_x_m, self.cfg.arena.start_y_m
-        return float(x), float(y)
+        return self._scenario.start_x_m, self._scenario.start_y_m
 
     def _setup(self) -> None:
         o, cfg = self.opts, self.cfg
-        seed = o.seed if o.seed is not None else int(getattr(self._scenario, "seed", 0) or 0)
+        seed = o.seed if o.seed is not None else (self._scenario.seed if self._scenario else 0)
         root = np.random.default_rng(seed)
         dyn_rng, self._link_rng, tel_rng = root.spawn(3)
         self.clock = SimClock(o.speed_factor)

@@ -12,6 +12,7 @@ import threading
 from typing import Any
 
 from companion.config import Config
+from sim.scenarios import Scenario
 from sim.sitl.autopilot import SitlAutopilot, VehicleState
 from sim.sitl.options import SitlOptions
 from sim.sitl.world_feed import WorldModel
@@ -23,7 +24,7 @@ class SitlThread:
     def __init__(
         self,
         cfg: Config,
-        scenario: Any = None,
+        scenario: Scenario | None = None,
         opts: SitlOptions | None = None,
         world: WorldModel | None = None,
         start_timeout_s: float = 60.0,

@@ -488,13 +488,9 @@ class MissionRunner:
             wall_time_s=time.monotonic() - self._wall_start_s,
             speed_factor=self.clock.rate,
         )
-        if self._survey_start_s is not None:
-            # Like the batch simulator, whose mission starts in the air at the start point:
-            # the search's times count from the survey's start, not from CONNECT.
-            t0 = self._survey_start_s
-            rec.update(survey_start_s=t0, time_s=max(0.0, rec["time_s"] - t0))
-            if rec.get("time_to_localize_s") is not None:
-                rec["time_to_localize_s"] = max(0.0, rec["time_to_localize_s"] - t0)
+        # Mission time is one clock for every record and the summary (0 at CONNECT); the
+        # search began at survey_start_s (the batch simulator's t = 0).
+        rec["survey_start_s"] = self._survey_start_s
         if self.scenario_record is not None:
             rec.update(scenario=self.scenario_record["name"],
                        wind=self.scenario_record["wind_kind"], seed=self.scenario_record["seed"])

@@ -1,30 +1,22 @@
-# Two commands do all set-up on a fresh machine: `make demo` and `make test`.
+# Conveniences around dev.py (which needs nothing but Python): `make demo`, `make test`.
 PYTHON ?= python3
-VENV := .venv
-PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench clean
 
-$(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev]"
-	touch $(STAMP)
+demo:
+	$(PYTHON) dev.py demo
 
-demo: $(STAMP)
-	$(VENV)/bin/companion demo
+test:
+	$(PYTHON) dev.py test
 
-test: $(STAMP)
-	$(PY) -m pytest -q
+lint:
+	.venv/bin/ruff check companion sim tests benchmarks dev.py
+	.venv/bin/mypy
 
-lint: $(STAMP)
-	$(VENV)/bin/ruff check companion sim tests benchmarks
-	$(VENV)/bin/mypy
-
-bench: $(STAMP)
-	$(PY) benchmarks/bench_plume.py --json
-	$(PY) benchmarks/bench_lmls.py --json
+bench:
+	.venv/bin/python benchmarks/bench_plume.py --json
+	.venv/bin/python benchmarks/bench_lmls.py --json
+	.venv/bin/python benchmarks/bench_batch.py --json
 
 clean:
-	rm -rf $(VENV) flights out
+	rm -rf .venv flights out

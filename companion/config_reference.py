@@ -55,7 +55,10 @@ def _section(
     lines += [f"### `[{name}]`", ""]
     if doc:
         lines += [doc, ""]
-    lines += ["| key | type (bounds) | default | qball.toml | meaning |", "| --- | --- | --- | --- | --- |"]
+    lines += [
+        "| key | type (bounds) | default | qball.toml | meaning |",
+        "| --- | --- | --- | --- | --- |",
+    ]
     nested: list[tuple[str, type[BaseModel], BaseModel, BaseModel]] = []
     for key, info in model.model_fields.items():
         default_value = getattr(default, key)

@@ -151,18 +151,27 @@ class MavsdkVehicle:
     # ------------------------------------------------------------------ telemetry
 
     async def run_telemetry(self) -> None:
-        """Keep ``state`` current from every stream; runs until cancelled."""
+        """Keep ``state`` current from every stream; runs until cancelled.
+
+        A stream that fails is logged and subscribed again a second later, so one broken
+        stream never takes the flight down with it (stale data trips the link failsafe).
+        """
+        tm = self._tm
+        streams: list[tuple[str, Callable[[], AsyncIterator[Any]], Callable[[Any], None]]] = [
+            ("connection", self.system.is_connected_state, self._on_connected),
+            ("position", tm.subscribe_position_velocity_ned, self._on_position),
+            ("boot time", self._boot_times, self._on_boot_ms),
+            ("battery", tm.subscribe_battery, self._on_battery),
+            ("flight mode", tm.subscribe_flight_mode, self._on_mode),
+            ("armed", tm.subscribe_armed, self._on_armed),
+            ("in air", tm.subscribe_in_air, self._on_in_air),
+            ("landed state", tm.subscribe_landed_state, self._on_landed),
+            ("health", tm.subscribe_health, self._on_health),
+            ("status text", tm.subscribe_status_text, self._on_text),
+        ]
         async with asyncio.TaskGroup() as tg:
-            tg.create_task(self._follow_connection())
-            tg.create_task(self._follow_position())
-            tg.create_task(self._follow_boot_time())
-            tg.create_task(self._follow(self._tm.subscribe_battery(), self._on_battery))
-            tg.create_task(self._follow(self._tm.subscribe_flight_mode(), self._on_mode))
-            tg.create_task(self._follow(self._tm.subscribe_armed(), self._on_armed))
-            tg.create_task(self._follow(self._tm.subscribe_in_air(), self._on_in_air))
-            tg.create_task(self._follow(self._tm.subscribe_landed_state(), self._on_landed))
-            tg.create_task(self._follow(self._tm.subscribe_health(), self._on_health))
-            tg.create_task(self._follow(self._tm.subscribe_status_text(), self._on_text))
+            for name, subscribe, handle in streams:
+                tg.create_task(self._follow(name, subscribe, handle))
 
     @property
     def _tm(self) -> TelemetryAsync:
@@ -171,46 +180,47 @@ class MavsdkVehicle:
         return self._telemetry
 
     @staticmethod
-    async def _follow(stream: AsyncIterator[Any], handle: Callable[[Any], None]) -> None:
-        async for item in stream:
-            handle(item)
+    async def _follow(
+        name: str, subscribe: Callable[[], AsyncIterator[Any]], handle: Callable[[Any], None]
+    ) -> None:
+        while True:
+            try:
+                async for item in subscribe():
+                    handle(item)
+            except Exception as exc:  # a telemetry stream must not end the flight
+                log.error("telemetry stream %s failed (%s); subscribing again", name, exc)
+            await asyncio.sleep(1.0)
 
-    async def _follow_connection(self) -> None:
-        async for connected in self.system.is_connected_state():
-            self.state.connected = bool(connected)
-            if connected:
-                self.state.last_heartbeat_wall_s = time.monotonic()
-            log.info("autopilot %s", "connected" if connected else "disconnected")
+    def _on_connected(self, connected: bool) -> None:
+        self.state.connected = bool(connected)
+        if connected:
+            self.state.last_heartbeat_wall_s = time.monotonic()
+        log.info("autopilot %s", "connected" if connected else "disconnected")
 
-    async def _follow_position(self) -> None:
-        async for pv in self._tm.subscribe_position_velocity_ned():
-            s = self.state
-            s.north_m, s.east_m, s.down_m = (
-                pv.position.north_m,
-                pv.position.east_m,
-                pv.position.down_m,
-            )
-            s.vn_mps, s.ve_mps, s.vd_mps = (
-                pv.velocity.north_m_s,
-                pv.velocity.east_m_s,
-                pv.velocity.down_m_s,
-            )
-            s.x_m, s.y_m = ned_to_arena(self._arena, s.north_m, s.east_m)
-            s.last_position_wall_s = time.monotonic()
+    def _on_position(self, pv: Any) -> None:
+        s = self.state
+        s.north_m, s.east_m, s.down_m = pv.position.north_m, pv.position.east_m, pv.position.down_m
+        s.vn_mps, s.ve_mps = pv.velocity.north_m_s, pv.velocity.east_m_s
+        s.vd_mps = pv.velocity.down_m_s
+        s.x_m, s.y_m = ned_to_arena(self._arena, s.north_m, s.east_m)
+        s.last_position_wall_s = time.monotonic()
 
-    async def _follow_boot_time(self) -> None:
+    def _boot_times(self) -> AsyncIterator[Any]:
+        """LOCAL_POSITION_NED as raw MAVLink, for its time_boot_ms (the mission clock)."""
         if self._direct is None:
             raise VehicleError("not connected")
-        async for message in self._direct.subscribe_message("LOCAL_POSITION_NED"):
-            if message.component_id != 1:
-                continue
-            try:
-                boot_ms = json.loads(message.fields_json)["time_boot_ms"]
-            except (ValueError, KeyError, TypeError):
-                continue
-            self.state.boot_s = float(boot_ms) / 1000.0
-            if self._on_boot_time is not None:
-                self._on_boot_time(self.state.boot_s)
+        return self._direct.subscribe_message("LOCAL_POSITION_NED")
+
+    def _on_boot_ms(self, message: Any) -> None:
+        if message.component_id != 1:
+            return
+        try:
+            boot_ms = json.loads(message.fields_json)["time_boot_ms"]
+        except (ValueError, KeyError, TypeError):
+            return
+        self.state.boot_s = float(boot_ms) / 1000.0
+        if self._on_boot_time is not None:
+            self._on_boot_time(self.state.boot_s)
 
     def _on_battery(self, battery: Any) -> None:
         pct = float(battery.remaining_percent)

@@ -246,3 +246,18 @@ def test_sigusr1_is_an_emergency_stop_that_lands(qball: Config, tmp_path: Path) 
     assert flight.summary["stop_reason"] == "sigusr1"
     assert flight.phases()[-2:] == ["finish", "land"]
     assert landed(flight)
+
+
+def test_sigterm_with_on_signal_hold_leaves_the_vehicle_hovering_in_hold(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def stop(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    cfg = short(qball, 8, failsafe={"on_signal": "hold"})
+    flight = fly(cfg, tmp_path, during=stop, handle_signals=True)
+    assert flight.actions("signal") == ["graceful_stop"]
+    assert flight.summary["stop_reason"] == "sigterm"
+    assert flight.phases()[-2:] == ["finish", "hold"]
+    assert flight.after.mode == "HOLD" and flight.after.armed

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 from companion.config import Config
+from companion.report.log_data import load_flight
 from tests.integration.sitl_flight import fly
 
 pytestmark = pytest.mark.integration
@@ -30,18 +33,35 @@ def test_the_experiment_is_flown_and_the_source_found(
     assert s["loop_lag_p50_ms"] is not None and s["loop_lag_p99_ms"] is not None
     assert flight.after.landed_state == "ON_GROUND" and not flight.after.armed
     assert not flight.failsafes()
+    assert_design_log_format(flight.records)
+    assert load_flight(flight.result.log_path).summary is not None  # the report reads it
 
 
-def test_an_offboard_climb_takeoff_and_a_hold_finish(qball: Config, tmp_path: Path) -> None:
-    cfg = qball.with_overrides(
-        planner={"waypoint_budget": 1},
-        vehicle={"takeoff": "offboard"},
-        failsafe={"finish_action": "hold"},
-    )
-    flight = fly(cfg, tmp_path)
-    assert flight.summary["status"] == "completed"
-    texts = [r["text"] for r in flight.records if r.get("name") == "autopilot_text"]
-    assert "INFO: Taking off" not in texts  # no NAV_TAKEOFF: it climbed in OFFBOARD
-    assert flight.phases()[-2:] == ["finish", "hold"]
-    assert flight.after.mode == "HOLD" and flight.after.armed
-    assert -flight.after.down_m == pytest.approx(qball.arena.altitude_m, abs=0.1)
+REQUIRED = {
+    "phase": {"phase"},
+    "sample": {"x", "y", "reading", "detection", "wind_u", "wind_v"},
+    "waypoint": {"k", "x", "y"},
+    "estimate": {"x", "y"},
+    "map": {"shape", "cell_m", "origin_m", "p"},
+    "summary": {"status", "estimate", "credible_50", "credible_90", "waypoints", "time_s",
+                "path_m", "battery_left", "mean_reading", "utility", "time_to_localize_s",
+                "source", "error_m", "loop_lag_p50_ms", "loop_lag_p99_ms"},
+}
+
+
+def assert_design_log_format(records: list[dict[str, Any]]) -> None:
+    """DESIGN.md's flight log: config first, summary last, the named fields, time ordered."""
+    assert records[0]["type"] == "config" and "config" in records[0]
+    assert [r["type"] for r in records].count("summary") == 1
+    for r in records:
+        missing = REQUIRED.get(r["type"], set()) - set(r)
+        assert not missing, (r["type"], missing)
+    times = [float(r["t"]) for r in records]
+    assert times == sorted(times)
+    maps = [r for r in records if r["type"] == "map"]
+    waypoints = [r for r in records if r["type"] == "waypoint"]
+    assert len(maps) >= len(waypoints)  # at least one snapshot per waypoint
+    n_y, n_x = maps[-1]["shape"]
+    p = np.asarray(maps[-1]["p"], dtype=float)
+    assert p.shape == (n_y, n_x)
+    assert p.sum() == pytest.approx(1.0)

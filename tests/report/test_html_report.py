@@ -21,7 +21,8 @@ def embedded_pngs(page: str) -> list[bytes]:
 @pytest.fixture(scope="module")
 def page(rendered: Any, tmp_path_factory: pytest.TempPathFactory) -> str:
     out = tmp_path_factory.mktemp("html") / "deep" / "flight.html"
-    return write_html_report(rendered.flight, out).read_text(encoding="utf-8")
+    png = rendered.png.read_bytes()  # drawn once per session already
+    return write_html_report(rendered.flight, out, png).read_text(encoding="utf-8")
 
 
 def test_html_page_embeds_the_picture_and_fetches_nothing(page: str, tmp_path: Path) -> None:

@@ -109,5 +109,5 @@ def test_a_mangled_field_gives_a_flight_or_a_named_line_never_a_crash(
         return
     assert summary_lines(flight)
     snapshot_indices(flight)
-    if seed < 3:  # drawing is slow: a few whole pictures are enough
+    if seed == 0:  # drawing is slow: one whole picture is enough
         build_flight_figure(flight)

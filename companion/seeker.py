@@ -108,6 +108,7 @@ class Seeker:
         self._refiner: CrossingRefiner | None = None
         self._wind_mean = np.zeros(2)
         self._wind_t_s: float | None = None
+        self._wind_t0_s: float | None = None
         tail_n = max(1, round(cfg.sensors.sample_rate_hz * pc.tail_s))
         self._recent: deque[float] = deque(maxlen=tail_n)  # the last readings of the leg
         self._psi_max = 0.0
@@ -151,12 +152,22 @@ class Seeker:
         return detection
 
     def _update_wind_mean(self, sample: Sample) -> None:
-        """Exponential mean of the measured wind, time constant ``wind_tau_s``."""
+        """Mean of the measured wind over the last ``wind_tau_s`` (exponential weights).
+
+        Until ``wind_tau_s`` has passed since the first sample, the weight of a new
+        sample is at least dt / elapsed, so the mean is the plain mean of all the wind
+        seen so far rather than one dominated by the first gust.
+        """
         wind = np.array([sample.wind_u_mps, sample.wind_v_mps])
-        if self._wind_t_s is None:
+        if self._wind_t_s is None or self._wind_t0_s is None:
             self._wind_mean = wind
+            self._wind_t0_s = sample.t_s
         else:
-            a = 1.0 - math.exp(-max(sample.t_s - self._wind_t_s, 0.0) / self.cfg.planner.wind_tau_s)
+            dt = max(sample.t_s - self._wind_t_s, 0.0)
+            elapsed = sample.t_s - self._wind_t0_s
+            a = 1.0 - math.exp(-dt / self.cfg.planner.wind_tau_s)
+            if elapsed > 0.0:
+                a = max(a, dt / elapsed)
             self._wind_mean = self._wind_mean + a * (wind - self._wind_mean)
         self._wind_t_s = sample.t_s
 

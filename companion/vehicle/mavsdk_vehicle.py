@@ -125,7 +125,11 @@ class MavsdkVehicle:
         except MavsdkError as exc:
             raise VehicleError(f"cannot open {url}: {exc}") from exc
         timeout_s = self._cfg.connect_timeout_s
-        system = await self._mavsdk.first_autopilot(timeout_s=timeout_s)
+        try:
+            async with asyncio.timeout(timeout_s + 5.0):  # mavsdk's own timeout, guarded
+                system = await self._mavsdk.first_autopilot(timeout_s=timeout_s)
+        except TimeoutError:
+            system = None
         if system is None:
             raise ConnectionLost(f"no autopilot heartbeat on {url} within {timeout_s:g} s")
         self._system = system

@@ -1,23 +1,30 @@
-"""The setpoint 'carrot': a point that walks towards the waypoint at the speed limit.
+"""The setpoint 'carrot': a point that walks towards the waypoint at the mission's speed.
 
 Sending the waypoint itself as the position setpoint would let the autopilot fly there at
 its own maximum speed (MPC_XY_VEL_MAX on PX4). The runner instead moves the setpoint from
-where it is towards the waypoint by at most ``v_max · Δt`` per axis each tick
+where it is straight towards the waypoint by at most ``v · Δt`` each tick
 
-    x_sp ← x_sp + clip(x_wp − x_sp, −v_max Δt, +v_max Δt)     (and the same for y)
+    p_sp ← p_sp + min(1, v Δt / ‖p_wp − p_sp‖) · (p_wp − p_sp)
 
-with Δt in mission time, so the paper's per-axis limit (0.15 m/s on X and on Z for the
-Qball) holds on any autopilot and at any speed factor of the stand-in.
+with Δt in mission time and v = ``vehicle.max_speed_mps``. The speed along the leg is v,
+so neither axis exceeds the paper's per-axis limit (0.15 m/s on X and on Z for the
+Qball), and the vehicle flies the batch simulator's UAV model: constant speed v on
+straight legs. It holds on any autopilot and at any speed factor of the stand-in.
 """
 
 from __future__ import annotations
+
+import math
 
 
 def step_towards(
     from_xy: tuple[float, float], to_xy: tuple[float, float], max_step_m: float
 ) -> tuple[float, float]:
-    """Move at most ``max_step_m`` per axis from ``from_xy`` towards ``to_xy``."""
+    """Move at most ``max_step_m`` (Euclidean) from ``from_xy`` straight towards ``to_xy``."""
     (x0, y0), (x1, y1) = from_xy, to_xy
-    dx = min(max(x1 - x0, -max_step_m), max_step_m)
-    dy = min(max(y1 - y0, -max_step_m), max_step_m)
-    return x0 + dx, y0 + dy
+    dx, dy = x1 - x0, y1 - y0
+    dist = math.hypot(dx, dy)
+    if dist <= max_step_m:
+        return x1, y1
+    f = max_step_m / dist
+    return x0 + f * dx, y0 + f * dy

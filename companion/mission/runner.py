@@ -10,7 +10,7 @@ last setpoint at 20 Hz, so the setpoint stream never depends on this loop's timi
 
 Waypoints come from the Seeker when the current one is reached (or given up after
 ``waypoint_timeout_s``), clamped inside the geofence. The setpoint is a carrot that moves
-towards the waypoint at ``max_speed_mps`` per axis on mission time (``carrot.py``).
+straight towards the waypoint at ``max_speed_mps`` on mission time (``carrot.py``).
 Samples are taken whenever the gas sensor has a fresh reading (``sampling.py``).
 
 A failsafe, a signal (SIGUSR1 emergency stop: hold, land; SIGTERM/SIGINT graceful stop:

@@ -56,8 +56,10 @@ def test_battery_reserve_treats_unknown_charge_as_not_low() -> None:
     assert not below_reserve(math.nan, 0.15)
 
 
-def test_the_carrot_moves_at_most_one_step_per_axis_and_stops_on_target() -> None:
-    assert step_towards((0.0, 0.0), (1.0, -0.01), 0.1) == pytest.approx((0.1, -0.01))
+def test_the_carrot_moves_one_step_along_the_leg_and_stops_on_target() -> None:
+    assert step_towards((0.0, 0.0), (3.0, 4.0), 0.5) == pytest.approx((0.3, 0.4))
+    x, y = step_towards((1.0, 1.0), (2.0, 2.0), 0.1)
+    assert math.hypot(x - 1.0, y - 1.0) == pytest.approx(0.1)  # each axis 0.07 < 0.1
     p = (0.0, 0.0)
     for _ in range(20):
         p = step_towards(p, (0.5, 0.3), 0.1)

@@ -70,11 +70,32 @@ def integrated_move(
         heading = ctx.heading
         if upwind is not None and upwind_pull > 0.0:
             heading = unit(heading + upwind_pull * upwind, fallback=heading)
+            return Move(_lean_with_best(heading, ctx, upwind, pull), "keep")
         return Move(pull_towards(heading, ctx.position, ctx.best_xy, pull), "keep")
     to_h = unit(heuristic_xy - ctx.position, fallback=ctx.heading)
     if upwind is not None and heuristic_upwind_pull > 0.0:
         to_h = unit(to_h + heuristic_upwind_pull * upwind, fallback=to_h)
     return Move(to_h, "heuristic")
+
+
+def _lean_with_best(heading: Vec, ctx: StepContext, upwind: Vec, pull: float) -> Vec:
+    """unit(heading + pull · b'): ISA's pull to the best reading, without its downwind part.
+
+    In the plume the best reading says where the plume's axis is (across the wind); the
+    source is upwind of it, never downwind. So the pull's component along the mean wind
+    (towards a best reading the UAV has already climbed past) is dropped, and the pull
+    only centres the UAV on the axis while the upwind lean climbs it.
+    """
+    if ctx.best_xy is None or pull <= 0.0:
+        return heading
+    to_best = ctx.best_xy - ctx.position
+    if float(np.hypot(*to_best)) < 1e-9:
+        return heading
+    b = unit(to_best)
+    along = float(b @ upwind)
+    if along < 0.0:
+        b = b - along * upwind
+    return unit(heading + pull * b, fallback=heading)
 
 
 def deviation(beta_m: float, rng: np.random.Generator) -> Vec:

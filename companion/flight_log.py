@@ -91,7 +91,9 @@ class FlightLogWriter:
         self.close()
 
 
-def iter_records(path: str | Path, *, tolerate_truncated_tail: bool = True) -> Iterator[dict[str, Any]]:
+def iter_records(
+    path: str | Path, *, tolerate_truncated_tail: bool = True
+) -> Iterator[dict[str, Any]]:
     """Yield the records of a log, checking each line.
 
     A last line cut short (a power loss mid-write) is skipped when

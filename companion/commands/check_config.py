@@ -36,4 +36,4 @@ def _print_section(name: str, values: dict[str, object]) -> None:
         else:
             print(f"{key} = {json.dumps(value)}")
     for key, value in nested.items():
-        _print_section(f"{name}.{key}", value)  # type: ignore[arg-type]
+        _print_section(f"{name}.{key}", value)

@@ -155,8 +155,9 @@ class Seeker:
         """Mean of the measured wind over the last ``wind_tau_s`` (exponential weights).
 
         Until ``wind_tau_s`` has passed since the first sample, the weight of a new
-        sample is at least dt / elapsed, so the mean is the plain mean of all the wind
-        seen so far rather than one dominated by the first gust.
+        sample is at least dt / (elapsed + dt), so the mean is the plain mean of all the
+        wind seen so far (at a steady sample rate) rather than one dominated by the first
+        gust.
         """
         wind = np.array([sample.wind_u_mps, sample.wind_v_mps])
         if self._wind_t_s is None or self._wind_t0_s is None:
@@ -166,10 +167,15 @@ class Seeker:
             dt = max(sample.t_s - self._wind_t_s, 0.0)
             elapsed = sample.t_s - self._wind_t0_s
             a = 1.0 - math.exp(-dt / self.cfg.planner.wind_tau_s)
-            if elapsed > 0.0:
-                a = max(a, dt / elapsed)
+            if dt > 0.0:
+                a = max(a, dt / (elapsed + dt))  # the (n+1)-th sample of a plain mean: 1/(n+1)
             self._wind_mean = self._wind_mean + a * (wind - self._wind_mean)
         self._wind_t_s = sample.t_s
+
+    @property
+    def mean_wind_mps(self) -> tuple[float, float]:
+        """The mean measured wind (u, v) the planner leans against (``wind_tau_s``)."""
+        return (float(self._wind_mean[0]), float(self._wind_mean[1]))
 
     def _heading_or_x(self) -> Vec:
         return self._heading if self._heading is not None else np.array([1.0, 0.0])

@@ -173,3 +173,24 @@ def test_waypoints_are_gamma_apart_and_inside_the_fence(
         assert fence.contains(x, y)
         assert math.hypot(x - prev[0], y - prev[1]) >= cfg.planner.gamma_m - 1e-9
         prev = (x, y)
+
+
+def test_the_mean_wind_is_the_plain_mean_until_wind_tau_has_passed() -> None:
+    seeker = Seeker(_cfg(wind_tau_s=10.0), np.random.default_rng(0))
+    seeker.add_sample(Sample(0.0, 1.0, 1.0, 0.0, 1.0, 0.0))  # a first gust ...
+    for k in range(1, 10):  # ... then calm: the mean is 1/10, not ~0.9 of the gust
+        seeker.add_sample(Sample(0.1 * k, 1.0, 1.0, 0.0, 0.0, 0.0))
+    u, v = seeker.mean_wind_mps
+    assert u == pytest.approx(0.1, abs=1e-9)
+    assert v == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_mean_wind_forgets_what_is_much_older_than_wind_tau() -> None:
+    seeker = Seeker(_cfg(wind_tau_s=5.0), np.random.default_rng(0))
+    for k in range(100):  # 10 s of wind along +x
+        seeker.add_sample(Sample(0.1 * k, 1.0, 1.0, 0.0, 0.1, 0.0))
+    for k in range(100, 600):  # then 50 s (10 tau) along +y
+        seeker.add_sample(Sample(0.1 * k, 1.0, 1.0, 0.0, 0.0, 0.1))
+    u, v = seeker.mean_wind_mps
+    assert abs(u) < 1e-4
+    assert v == pytest.approx(0.1, abs=1e-4)

@@ -23,7 +23,8 @@ from mavsdk.asyncio.plugins.telemetry import LandedState
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import development as mavlink
 
-TLOG = Path("/work/shared/reference/px4-sih-offboard.tlog")
+#: The real PX4 SITL capture (shared/reference/), kept in the repository for CI.
+TLOG = Path(__file__).resolve().parent.parent / "data" / "px4-sih-offboard.tlog"
 
 #: Messages from the autopilot that MAVSDK 4.1 consumes (core, telemetry, info, action,
 #: param, mission, events plugins), with what reads each.

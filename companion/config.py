@@ -164,8 +164,11 @@ class EstimatorConfig(_Model):
     thin_factor: int = Field(
         4, ge=1, le=64, description="at most this many old releases per bucket; 1: no thinning"
     )
-    detection_floor: float = Field(
-        0.0, ge=0.0, le=1.0, description="added to beta (eq. 23): false alarms kill no cell"
+    false_alarm: float = Field(
+        0.0, ge=0.0, lt=1.0, description="P(detection | no puff): p_fa in eqs. 23-24; 0 = paper"
+    )
+    detection_model: Literal["beta", "complement"] = Field(
+        "beta", description="P(D|i): p_fa + (1-p_fa) beta (eq. 23), or 1 - (1-p_fa) gamma"
     )
     map_log_interval_s: float = Field(2.0, gt=0.0, description="map snapshot in the log every")
 

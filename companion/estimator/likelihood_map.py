@@ -28,9 +28,22 @@ Choices where the paper is silent (also in docs/benchmarks/lmls.md):
   entry at their mean time and mean ``W`` that counts ``w`` times in eqs. 23–24
   (``release_history.py``). Merged puffs are old and wide, so they overlap almost
   exactly; ``thin_factor = 1`` keeps every release and gives the exact map.
-* ``q`` in eq. 23 cancels in the normalisation of eq. 21, so it is not computed, unless
-  ``detection_floor`` > 0 (default 0, the paper's model): then β + floor, so a false alarm
-  (noise, a distractor puff) cannot zero the cells no puff of the history reaches.
+* A false-alarm probability ``p_fa = false_alarm`` (a sensor property; default 0, the
+  paper's model exactly) makes the sensor model a proper binary one: a reading is a
+  detection either by a false alarm or, failing that, by the puffs of eqs. 23–24:
+
+      P(D | i)    = p_fa + (1 − p_fa) β_i,      P(no D | i) = (1 − p_fa) γ_ij      (23′, 24′)
+
+  so one detection no release of the (short) history can explain scales the cells off its
+  back-trajectory by at least ``p_fa``, never by zero. The factor ``1 − p_fa`` of eq. 24′
+  is the same in every cell and cancels in eq. 22, so non-detections are unchanged. With
+  ``detection_model = "complement"`` the detection likelihood is instead the exact
+  complement ``P(D | i) = 1 − (1 − p_fa) γ_ij`` (the chance that some puff is detected),
+  which with p_fa = 0 is not eq. 23.
+* ``q`` in eq. 23 cancels in eq. 21 when p_fa = 0, so it is not computed then. With
+  p_fa > 0 it is the paper's q: the number of past sample times of the whole flight (a
+  count, not the window's entries), so the window and the thinning, which drop or merge
+  only puffs whose S is negligible or nearly equal, leave β as it is.
 * The map is held as ``log α`` (the product in eq. 24 underflows); a likelihood that is
   zero everywhere (nothing can explain the sample) leaves the map unchanged.
 * The grid tiles the bounds exactly: ``n = round(extent / cell_m)`` cells per axis and
@@ -194,6 +207,7 @@ class LikelihoodMap:
         self._log_p = np.full(self.shape, -math.log(n_x * n_y))
         self._p = np.full(self.shape, 1.0 / (n_x * n_y))
         self._p.flags.writeable = False
+        self._released = 0  # release times ever recorded (eq. 23's q with false alarms)
         self.updates = 0  # samples taken
         self.skipped = 0  # samples whose likelihood was zero everywhere (map kept)
 
@@ -246,6 +260,7 @@ class LikelihoodMap:
         if log_like is not None:
             self._apply(log_like)
         self._history.append(t_s, float(self._w_now[0]), float(self._w_now[1]))
+        self._released += 1
         self._last = (t_s, wind_u_mps, wind_v_mps)
         self.updates += 1
         if abs(self._w_now[0]) + abs(self._w_now[1]) > 1e3:  # keep W small: re-base
@@ -270,12 +285,20 @@ class LikelihoodMap:
         image_x = x_m - (self._w_now[0] - wx_l)  # x_j − v_x(t_l, t_q)
         image_y = y_m - (self._w_now[1] - wy_l)
         if detection:
+            p_fa = self.cfg.false_alarm
+            if self.cfg.detection_model == "complement":
+                # 1 − (1 − p_fa) γ = p_fa − (1 − p_fa) expm1(log γ), exact for γ near 1
+                log_gamma = self._nondetection(image_x, image_y, var, c, w_l)
+                like = p_fa - (1.0 - p_fa) * np.expm1(log_gamma)
+                with np.errstate(divide="ignore"):
+                    return np.log(like)
             gx = np.exp(axis_log_gaussians(image_x, self.centers_x, var))
             gy = np.exp(axis_log_gaussians(image_y, self.centers_y, var))
             beta = detection_likelihood(gx, gy, c, w_l)
-            if self.cfg.detection_floor > 0.0:
-                # β = (1/q) Σ_l S (eq. 23) plus the floor: a detection no puff explains
-                beta = beta / float(w_l.sum()) + self.cfg.detection_floor
+            if p_fa > 0.0:
+                # eq. 23′: p_fa + (1 − p_fa) (1/q) Σ_l S, q = past sample times of the flight
+                q = float(self._released - np.count_nonzero(~keep))
+                beta = p_fa + (1.0 - p_fa) * (beta / q)
             with np.errstate(divide="ignore"):
                 return np.log(beta)
         return self._nondetection(image_x, image_y, var, c, w_l)

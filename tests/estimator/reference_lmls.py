@@ -84,6 +84,20 @@ class ReferenceLMLS:
             out.append(rel)
         return out
 
+    def log_gamma(
+        self,
+        q: _Sample,
+        ls: list[int],
+        vs: dict[int, tuple[float, float]],
+        cell: tuple[float, float],
+    ) -> float:
+        """Eq. 24 in logs: Σ_l log(1 − μ S_ij(t_l, t_q))."""
+        log_gamma = 0.0
+        for rel in ls:
+            f = 1.0 - self.cfg.mu * self.s(q, rel, vs[rel], cell)
+            log_gamma += math.log(f) if f > 0.0 else -math.inf
+        return log_gamma
+
     def update(
         self, t_s: float, x_m: float, y_m: float, u_mps: float, v_mps: float, detection: bool
     ) -> None:
@@ -95,19 +109,24 @@ class ReferenceLMLS:
         for iy in range(self.n_y):
             for ix in range(self.n_x):
                 cell = self.center(iy, ix)
+                p_fa = self.cfg.false_alarm
                 if detection:
                     if not ls:
                         usable = False
                         continue
-                    beta = sum(self.s(q, rel, vs[rel], cell) for rel in ls) / len(ls)  # eq. 23
-                    beta += self.cfg.detection_floor
-                    log_like[iy][ix] = math.log(beta) if beta > 0.0 else -math.inf
+                    if self.cfg.detection_model == "complement":
+                        # P(D | i) = 1 − (1 − p_fa) γ_ij
+                        like = 1.0 - (1.0 - p_fa) * math.exp(self.log_gamma(q, ls, vs, cell))
+                    else:
+                        beta = sum(self.s(q, rel, vs[rel], cell) for rel in ls)
+                        if p_fa > 0.0:  # eq. 23′ with q = every past sample time
+                            n_past = sum(1 for smp in self.samples if smp.t_s != t_s)
+                            like = p_fa + (1.0 - p_fa) * beta / n_past
+                        else:
+                            like = beta / len(ls)  # eq. 23
+                    log_like[iy][ix] = math.log(like) if like > 0.0 else -math.inf
                 else:
-                    log_gamma = 0.0  # eq. 24 in logs
-                    for rel in ls:
-                        f = 1.0 - self.cfg.mu * self.s(q, rel, vs[rel], cell)
-                        log_gamma += math.log(f) if f > 0.0 else -math.inf
-                    log_like[iy][ix] = log_gamma
+                    log_like[iy][ix] = self.log_gamma(q, ls, vs, cell)
         if usable:
             post = [
                 [self.log_alpha[iy][ix] + log_like[iy][ix] for ix in range(self.n_x)]

@@ -50,9 +50,12 @@ def test_fast_map_equals_reference_in_strong_wind_where_puffs_leave_the_grid() -
     assert np.abs(fast.p - ref.p).max() <= 1e-9
 
 
-def test_fast_map_equals_reference_with_a_detection_floor() -> None:
+@pytest.mark.parametrize(
+    ("model", "p_fa"), [("beta", 1e-4), ("beta", 0.2), ("complement", 0.0), ("complement", 1e-3)]
+)
+def test_fast_map_equals_reference_with_a_false_alarm_probability(model: str, p_fa: float) -> None:
     rng = np.random.default_rng(8)
-    cfg = EstimatorConfig(**WHOLE_HISTORY, detection_floor=1e-4)
+    cfg = EstimatorConfig(**WHOLE_HISTORY, false_alarm=p_fa, detection_model=model)
     flight = random_flight(40, SMALL, rng, detect_share=0.5)
     fast = LikelihoodMap(cfg, SMALL)
     ref = ReferenceLMLS(cfg, SMALL)
@@ -61,10 +64,23 @@ def test_fast_map_equals_reference_with_a_detection_floor() -> None:
     assert np.abs(fast.p - ref.p).max() <= 1e-9
 
 
-def test_detection_floor_keeps_cells_no_puff_reaches_alive() -> None:
+def test_windowed_fast_map_with_false_alarms_equals_windowed_reference() -> None:
+    rng = np.random.default_rng(6)
+    cfg = EstimatorConfig(history_window_s=6.0, thin_factor=1, false_alarm=1e-3)
+    flight = random_flight(45, SMALL, rng, detect_share=0.5)
+    fast = LikelihoodMap(cfg, SMALL)
+    ref = ReferenceLMLS(cfg, SMALL, window_s=6.0)
+    _run(fast, flight)
+    _run(ref, flight)
+    assert np.abs(fast.p - ref.p).max() <= 1e-9
+
+
+@pytest.mark.parametrize("model", ["beta", "complement"])
+def test_false_alarm_probability_keeps_cells_no_puff_reaches_alive(model: str) -> None:
     bounds = (0.0, 4.0, 0.0, 4.0)
-    for floor, expect_dead in ((0.0, True), (1e-4, False)):
-        lmap = LikelihoodMap(EstimatorConfig(detection_floor=floor), bounds)
+    for p_fa, expect_dead in ((0.0, True), (1e-4, False)):
+        cfg = EstimatorConfig(false_alarm=p_fa, detection_model=model)
+        lmap = LikelihoodMap(cfg, bounds)
         for k in range(10):  # hover in a corner; a false alarm at the end
             lmap.update(0.5 * k, 0.3, 0.3, 0.0, 0.0, k == 9)
         assert bool(np.any(lmap.p == 0.0)) is expect_dead

@@ -15,16 +15,31 @@ from tests.integration.sitl_flight import fly
 pytestmark = pytest.mark.integration
 
 
+#: The method finds the source (error <= 0.10 m) in about 90-98 % of missions (exp3, the
+#: highly variant wind, is the hardest; docs/benchmarks/seeker.md), and a flight through
+#: the stand-in is not bit-reproducible. So a miss is flown again once with the next seed:
+#: a working method then fails this test about 1 % of the time on exp3, and a broken one
+#: (or any abort, failsafe or overrun) fails it outright.
+ATTEMPT_SEEDS = (1, 2)
+
+
 @pytest.mark.parametrize("scenario", ["exp1", "exp2", "exp3"])
 def test_the_experiment_is_flown_and_the_source_found(
     scenario: str, qball: Config, tmp_path: Path
 ) -> None:
-    flight = fly(qball, tmp_path, scenario=scenario)
-    s = flight.summary
-    assert flight.wall_s <= 60.0
+    misses = []
+    for seed in ATTEMPT_SEEDS:
+        cfg = qball.with_overrides(scenario={"seed": seed})
+        flight = fly(cfg, tmp_path / f"seed{seed}", scenario=scenario)
+        s = flight.summary
+        assert flight.wall_s <= 60.0
+        assert s["status"] == "completed", (s["status"], s["stop_reason"])
+        if s["error_m"] <= 0.10:
+            break
+        misses.append((seed, s["stop_reason"], s["error_m"]))
+    else:
+        pytest.fail(f"{scenario}: no flight found the source within 0.10 m: {misses}")
     assert flight.result.exit_code == 0, (s["status"], s["stop_reason"], s.get("error_m"))
-    assert s["status"] == "completed"
-    assert s["error_m"] <= 0.10
     assert flight.records[0]["type"] == "config" and flight.records[-1]["type"] == "summary"
     phases = flight.phases()
     assert phases[:4] == ["connect", "preflight", "takeoff", "survey"]

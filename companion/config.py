@@ -31,13 +31,13 @@ class ArenaConfig(_Model):
     metres from the arena's corner (x = paper's X, y = paper's Z).
     """
 
-    x_min_m: float = 0.0
-    x_max_m: float = 2.0
-    y_min_m: float = 0.0
-    y_max_m: float = 2.0
+    x_min_m: float = Field(0.0, description="arena edge, arena frame")
+    x_max_m: float = Field(2.0, description="arena edge, arena frame")
+    y_min_m: float = Field(0.0, description="arena edge, arena frame")
+    y_max_m: float = Field(2.0, description="arena edge, arena frame")
     altitude_m: float = Field(0.7, gt=0.0, le=120.0, description="flight height above ground")
-    start_x_m: float = 1.0
-    start_y_m: float = 1.0
+    start_x_m: float = Field(1.0, description="where the mission starts (the paper's P0)")
+    start_y_m: float = Field(1.0, description="where the mission starts (the paper's P0)")
     origin_north_m: float = Field(0.0, description="NED north of the arena's (0, 0)")
     origin_east_m: float = Field(0.0, description="NED east of the arena's (0, 0)")
     x_axis_yaw_deg: float = Field(
@@ -68,16 +68,20 @@ class ArenaConfig(_Model):
 class VehicleConfig(_Model):
     """How to reach the autopilot and what the airframe can do."""
 
-    connection_url: str = "udpin://0.0.0.0:14540"
-    connect_timeout_s: float = Field(30.0, gt=0.0)
-    health_timeout_s: float = Field(30.0, gt=0.0)
+    connection_url: str = Field(
+        "udpin://0.0.0.0:14540", description="MAVSDK URL: udpin://, udpout://, serial://dev:baud"
+    )
+    connect_timeout_s: float = Field(30.0, gt=0.0, description="wait this long for a heartbeat")
+    health_timeout_s: float = Field(30.0, gt=0.0, description="wait this long for health")
     max_speed_mps: float = Field(0.15, gt=0.0, le=20.0, description="per horizontal axis")
-    max_yaw_rate_degps: float = Field(15.0, gt=0.0, le=360.0)
-    takeoff: Literal["action", "offboard"] = "action"
-    acceptance_radius_m: float = Field(0.05, gt=0.0)
+    max_yaw_rate_degps: float = Field(15.0, gt=0.0, le=360.0, description="heading rate limit")
+    takeoff: Literal["action", "offboard"] = Field(
+        "action", description="PX4 takeoff (action) or an offboard climb"
+    )
+    acceptance_radius_m: float = Field(0.05, gt=0.0, description="a waypoint is reached within")
     waypoint_timeout_s: float = Field(60.0, gt=0.0, description="give up on a waypoint after")
-    setpoint_rate_hz: float = Field(10.0, gt=0.0, le=50.0)
-    command_retries: int = Field(3, ge=0, le=20)
+    setpoint_rate_hz: float = Field(10.0, gt=0.0, le=50.0, description="carrot updates per second")
+    command_retries: int = Field(3, ge=0, le=20, description="retries of a refused command")
     command_retry_interval_s: float = Field(
         1.0, ge=0.0, description="wall time between retries of a refused command"
     )
@@ -131,12 +135,14 @@ class SerialPortConfig(_Model):
 class SensorsConfig(_Model):
     """Which gas and wind sensors fly (companion/sensors) and when a reading is too old."""
 
-    gas: Literal["virtual", "mavlink", "serial"] = "virtual"
-    wind: Literal["virtual", "mavlink", "serial", "constant"] = "virtual"
+    gas: Literal["virtual", "mavlink", "serial"] = Field("virtual", description="gas sensor")
+    wind: Literal["virtual", "mavlink", "serial", "constant"] = Field(
+        "virtual", description="wind sensor"
+    )
     sample_rate_hz: float = Field(2.0, gt=0.0, le=50.0)
     stale_after_s: float = Field(2.0, gt=0.0, description="older readings never reach the map")
-    constant_wind_u_mps: float = 0.0
-    constant_wind_v_mps: float = 0.0
+    constant_wind_u_mps: float = Field(0.0, description="wind = constant: along arena x")
+    constant_wind_v_mps: float = Field(0.0, description="wind = constant: along arena y")
     mavlink: MavlinkSensorConfig = MavlinkSensorConfig()
     serial_gas: SerialPortConfig = SerialPortConfig()
     serial_wind: SerialPortConfig = SerialPortConfig(port="/dev/ttyUSB1", fields=(0, 1))
@@ -228,21 +234,23 @@ class PlannerConfig(_Model):
 
 
 class FailsafeConfig(_Model):
-    geofence_tolerance_m: float = Field(0.3, ge=0.0)
+    geofence_tolerance_m: float = Field(0.3, ge=0.0, description="vehicle this far outside: act")
     outside_fence_hold_s: float = Field(5.0, ge=0.0, description="hold this long, then land")
-    heartbeat_loss_s: float = Field(3.0, gt=0.0)
-    heartbeat_action: Literal["resume", "land"] = "resume"
+    heartbeat_loss_s: float = Field(3.0, gt=0.0, description="no telemetry this long: link lost")
+    heartbeat_action: Literal["resume", "land"] = Field(
+        "resume", description="when the link comes back"
+    )
     heartbeat_resume_timeout_s: float = Field(15.0, gt=0.0, description="land if not back by")
     sensor_timeout_s: float = Field(10.0, gt=0.0, description="gas stale this long: finish")
-    resume_after_pilot: bool = False
+    resume_after_pilot: bool = Field(False, description="resume when a pilot hands back")
     pilot_resume_timeout_s: float = Field(
         30.0, gt=0.0, description="wall time to wait for the pilot to hand back (HOLD)"
     )
     mode_grace_s: float = Field(
         3.0, gt=0.0, description="wall time for OFFBOARD to show in the heartbeat after start"
     )
-    on_signal: Literal["hold", "land"] = "land"
-    finish_action: Literal["land", "hold"] = "land"
+    on_signal: Literal["hold", "land"] = Field("land", description="on SIGTERM / SIGINT")
+    finish_action: Literal["land", "hold"] = Field("land", description="after the mission")
 
 
 class PlumeConfig(_Model):
@@ -315,14 +323,14 @@ class WorldConfig(_Model):
 
 
 class ScenarioConfig(_Model):
-    name: Literal["exp1", "exp2", "exp3", "random"] = "exp1"
-    seed: int = Field(1, ge=0)
+    name: Literal["exp1", "exp2", "exp3", "random"] = Field("exp1", description="the world")
+    seed: int = Field(1, ge=0, description="every random draw of the mission")
 
 
 class LoggingConfig(_Model):
-    log_dir: str = "flights"
+    log_dir: str = Field("flights", description="one JSONL flight log per mission here")
     level: Literal["DEBUG", "INFO", "WARNING", "ERROR"] = "INFO"
-    fsync_interval_s: float = Field(1.0, gt=0.0)
+    fsync_interval_s: float = Field(1.0, gt=0.0, description="flight log fsync'd this often")
 
 
 class SitlConfig(_Model):

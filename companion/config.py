@@ -176,6 +176,10 @@ class EstimatorConfig(_Model):
     detection_model: Literal["beta", "complement"] = Field(
         "beta", description="P(D|i): p_fa + (1-p_fa) beta (eq. 23), or 1 - (1-p_fa) gamma"
     )
+    prehistory_s: float = Field(
+        0.0, ge=0.0, le=3600.0, description="releases before the first sample, its wind; 0 = paper"
+    )
+    prehistory_step_s: float = Field(0.5, gt=0.0, description="spacing of those releases")
     map_log_interval_s: float = Field(2.0, gt=0.0, description="map snapshot in the log every")
 
 

@@ -44,6 +44,10 @@ Choices where the paper is silent (also in docs/benchmarks/lmls.md):
   p_fa > 0 it is the paper's q: the number of past sample times of the whole flight (a
   count, not the window's entries), so the window and the thinning, which drop or merge
   only puffs whose S is negligible or nearly equal, leave β as it is.
+* ``prehistory_s`` > 0 (default 0, the paper's model) adds releases before the first
+  sample (the source emitted before the flight began), carried by the first sample's
+  wind: without them a detection early in the flight, of plume released before t = 0,
+  is one the history cannot explain.
 * The map is held as ``log α`` (the product in eq. 24 underflows); a likelihood that is
   zero everywhere (nothing can explain the sample) leaves the map unchanged.
 * The grid tiles the bounds exactly: ``n = round(extent / cell_m)`` cells per axis and
@@ -255,6 +259,8 @@ class LikelihoodMap:
                 raise ValueError(f"time went backwards: {t_s} < {t_prev}")
             # eq. 26: W(t_q) = W(t_{q-1}) + U(t_{q-1}) (t_q − t_{q-1})
             self._w_now += (u_prev * (t_s - t_prev), v_prev * (t_s - t_prev))
+        else:
+            self._prehistory(t_s, wind_u_mps, wind_v_mps)
         self._history.advance(t_s, self.cfg.history_window_s)
         log_like = self._log_likelihood(t_s, x_m, y_m, bool(detection))
         if log_like is not None:
@@ -267,6 +273,18 @@ class LikelihoodMap:
             wx, wy = float(self._w_now[0]), float(self._w_now[1])
             self._history.shift(wx, wy)
             self._w_now[:] = 0.0
+
+    def _prehistory(self, t_s: float, wind_u_mps: float, wind_v_mps: float) -> None:
+        """Releases every ``prehistory_step_s`` over ``prehistory_s`` before the first sample,
+        carried by that sample's wind: the source was emitting before the flight began, so
+        plume older than the flight can explain its first detections. W(t_l) = −U (t_s − t_l)
+        (eq. 26 with the wind held constant before the flight)."""
+        n = math.floor(self.cfg.prehistory_s / self.cfg.prehistory_step_s + 1e-9)
+        n = min(n, self._history.capacity)
+        for k in range(n, 0, -1):
+            age = k * self.cfg.prehistory_step_s
+            self._history.append(t_s - age, -wind_u_mps * age, -wind_v_mps * age)
+        self._released += n
 
     def _log_likelihood(
         self, t_s: float, x_m: float, y_m: float, detection: bool

@@ -102,6 +102,12 @@ class ReferenceLMLS:
         self, t_s: float, x_m: float, y_m: float, u_mps: float, v_mps: float, detection: bool
     ) -> None:
         q = _Sample(t_s, x_m, y_m, u_mps, v_mps)
+        if not self.samples and self.cfg.prehistory_s > 0.0:
+            # releases before the flight in the first sample's wind (positions unused)
+            n = math.floor(self.cfg.prehistory_s / self.cfg.prehistory_step_s + 1e-9)
+            for k in range(n, 0, -1):
+                t_l = t_s - k * self.cfg.prehistory_step_s
+                self.samples.append(_Sample(t_l, math.nan, math.nan, u_mps, v_mps))
         ls = self.releases(t_s)
         vs = {rel: self.v(rel, t_s) for rel in ls}
         log_like = [[0.0] * self.n_x for _ in range(self.n_y)]

@@ -87,6 +87,33 @@ def test_false_alarm_probability_keeps_cells_no_puff_reaches_alive(model: str) -
         assert math.isclose(float(lmap.p.sum()), 1.0, abs_tol=1e-12)
 
 
+@pytest.mark.parametrize("p_fa", [0.0, 1e-3])
+def test_fast_map_equals_reference_with_a_prehistory(p_fa: float) -> None:
+    rng = np.random.default_rng(9)
+    cfg = EstimatorConfig(**WHOLE_HISTORY, false_alarm=p_fa, prehistory_s=7.0)
+    flight = random_flight(35, SMALL, rng, detect_share=0.5)
+    fast = LikelihoodMap(cfg, SMALL)
+    ref = ReferenceLMLS(cfg, SMALL)
+    _run(fast, flight)
+    _run(ref, flight)
+    assert np.abs(fast.p - ref.p).max() <= 1e-9
+
+
+def test_prehistory_lets_an_early_detection_point_upwind() -> None:
+    bounds = (0.0, 4.0, 0.0, 4.0)
+    wind = (0.05, 0.0)
+    upwind = {}
+    for pre_s in (0.0, 60.0):
+        lmap = LikelihoodMap(EstimatorConfig(prehistory_s=pre_s), bounds)
+        lmap.update(0.0, 3.0, 2.0, *wind, False)
+        lmap.update(0.5, 3.0, 2.0, *wind, True)  # plume released before the flight
+        ix = int(np.searchsorted(lmap.centers_x, 1.5))  # 1.5 m upwind of the UAV
+        iy = int(np.searchsorted(lmap.centers_y, 2.0)) - 1
+        upwind[pre_s] = float(lmap.p[iy, ix])
+    assert upwind[0.0] < 1e-12 < upwind[60.0]
+    assert upwind[60.0] > 1.0 / (40 * 40) / 10  # not far below its prior
+
+
 def test_windowed_fast_map_equals_windowed_reference() -> None:
     rng = np.random.default_rng(5)
     cfg = EstimatorConfig(history_window_s=6.0, thin_factor=1)

@@ -103,13 +103,15 @@ def _set_arena(ax: Axes, flight: FlightData) -> None:
 
 
 def _draw_markers(ax: Axes, flight: FlightData, estimate: tuple[float, float] | None) -> None:
+    # The star is drawn twice the cross's size: an estimate right on the source leaves
+    # the star's points showing round the cross.
     src = flight.source_m
     if src is not None:
-        ax.plot(*src, marker="*", ms=17, mfc=OKABE_ITO["yellow"], mec="black", mew=1.0,
+        ax.plot(*src, marker="*", ms=20, mfc=OKABE_ITO["yellow"], mec="black", mew=1.0,
                 ls="none", zorder=6)
     if estimate is not None:
-        ax.plot(*estimate, marker="X", ms=11, mfc=OKABE_ITO["vermillion"], mec="white",
-                mew=1.2, ls="none", zorder=7)
+        ax.plot(*estimate, marker="X", ms=9, mfc=OKABE_ITO["vermillion"], mec="white",
+                mew=1.0, ls="none", zorder=7)
 
 
 def _draw_overview(ax: Axes, flight: FlightData) -> None:
@@ -162,7 +164,7 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
     estimate = flight.final_estimate_m
     _draw_markers(ax, flight, estimate)
     if estimate is not None:
-        handles.append(Line2D([], [], marker="X", ms=10, mfc=OKABE_ITO["vermillion"],
+        handles.append(Line2D([], [], marker="X", ms=9, mfc=OKABE_ITO["vermillion"],
                               mec="white", ls="none",
                               label="last estimate" if flight.cut_short else "final estimate"))
     if flight.source_m is not None:

@@ -108,29 +108,28 @@ def iter_records(
     except OSError as exc:
         raise LogFormatError(f"{p}: cannot read: {exc.strerror}") from exc
     with fh:
+        number = 0
         try:
-            lines = fh.read().split("\n")
+            for number, line in enumerate(fh, start=1):
+                if not line.strip():
+                    continue
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError as exc:
+                    # Only the very last line can lack its newline: one cut short mid-write.
+                    if tolerate_truncated_tail and not line.endswith("\n"):
+                        return
+                    raise LogFormatError(f"{p}:{number}: not a JSON record ({exc.msg})") from exc
+                if not isinstance(record, dict):
+                    raise LogFormatError(f"{p}:{number}: a record must be a JSON object")
+                if "type" not in record or "t" not in record:
+                    raise LogFormatError(f"{p}:{number}: record lacks 't' or 'type'")
+                if record["type"] not in RECORD_TYPES:
+                    raise LogFormatError(f"{p}:{number}: unknown record type {record['type']!r}")
+                record["_line"] = number
+                yield record
         except UnicodeDecodeError as exc:
-            raise LogFormatError(f"{p}: not UTF-8 text") from exc
-    # A complete file ends with "\n", so the last element is "" then.
-    last_index = len(lines) - 1
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError as exc:
-            if tolerate_truncated_tail and number - 1 == last_index:
-                return  # the unterminated last line of a log cut short
-            raise LogFormatError(f"{p}:{number}: not a JSON record ({exc.msg})") from exc
-        if not isinstance(record, dict):
-            raise LogFormatError(f"{p}:{number}: a record must be a JSON object")
-        if "type" not in record or "t" not in record:
-            raise LogFormatError(f"{p}:{number}: record lacks 't' or 'type'")
-        if record["type"] not in RECORD_TYPES:
-            raise LogFormatError(f"{p}:{number}: unknown record type {record['type']!r}")
-        record["_line"] = number
-        yield record
+            raise LogFormatError(f"{p}:{number + 1}: not UTF-8 text") from exc
 
 
 def read_log(path: str | Path) -> list[dict[str, Any]]:

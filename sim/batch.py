@@ -86,7 +86,7 @@ def run_mission(
     dt = 1.0 / cfg.sensors.sample_rate_hz
     out = _Log(log, cfg.estimator.map_log_interval_s)
     resolved = cfg.model_dump(mode="json")
-    out.write("config", 0.0, config=resolved, scenario=_scenario_record(scenario))
+    out.write("config", 0.0, config=resolved, scenario=scenario.to_record())
     phase = seeker.phase
     out.write("phase", 0.0, phase=phase)
 
@@ -167,14 +167,3 @@ def run_mission(
     out.write("summary", t, **summary)
     return summary
 
-
-def _scenario_record(s: Scenario) -> dict[str, Any]:
-    return {
-        "name": s.name,
-        "source": {"x": s.source_x_m, "y": s.source_y_m},
-        "start": {"x": s.start_x_m, "y": s.start_y_m},
-        "wind_kind": s.wind_kind,
-        "wind_speed_mps": s.wind_speed_mps,
-        "wind_direction_deg": s.wind_direction_deg,
-        "seed": s.seed,
-    }

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -60,6 +61,18 @@ class Scenario:
     @property
     def start_xy(self) -> tuple[float, float]:
         return (self.start_x_m, self.start_y_m)
+
+    def to_record(self) -> dict[str, Any]:
+        """The scenario as the flight log's ``config`` record carries it (JSON-able)."""
+        return {
+            "name": self.name,
+            "source": {"x": self.source_x_m, "y": self.source_y_m},
+            "start": {"x": self.start_x_m, "y": self.start_y_m},
+            "wind_kind": self.wind_kind,
+            "wind_speed_mps": self.wind_speed_mps,
+            "wind_direction_deg": self.wind_direction_deg,
+            "seed": self.seed,
+        }
 
 
 def direction_towards_deg(

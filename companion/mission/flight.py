@@ -154,7 +154,7 @@ async def fly_mission(
         )
         runner_box.append(runner)
         if scenario is not None:
-            runner.scenario_record = _scenario_record(scenario)
+            runner.scenario_record = scenario.to_record()
         if on_runner is not None:
             on_runner(runner)
         try:
@@ -167,14 +167,3 @@ async def fly_mission(
             await vehicle.close()
     return FlightResult(summary, path)
 
-
-def _scenario_record(s: Any) -> dict[str, Any]:
-    return {
-        "name": s.name,
-        "source": {"x": s.source_x_m, "y": s.source_y_m},
-        "start": {"x": s.start_x_m, "y": s.start_y_m},
-        "wind_kind": s.wind_kind,
-        "wind_speed_mps": s.wind_speed_mps,
-        "wind_direction_deg": s.wind_direction_deg,
-        "seed": s.seed,
-    }

@@ -350,7 +350,7 @@ class SitlConfig(_Model):
     gcs_port: int = Field(14550, ge=0, le=65535, description="ground station port, 0 = off")
     speed_factor: float = Field(1.0, gt=0.0, le=20.0, description="simulated s per wall s")
     seed: int | None = Field(None, ge=0, description="None: the scenario's seed")
-    faults: str = Field("", description='fault spec, e.g. "loss=10,cut=30:5" (docs/readme/sitl.md)')
+    faults: str = Field("", description='fault spec, e.g. "loss=10,cut=30:5" (README, SITL)')
     positioning: Literal["vision", "gps"] = Field(
         "vision", description="indoor local positioning (VISION_POSITION) or a simulated GPS"
     )

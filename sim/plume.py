@@ -181,27 +181,37 @@ class PlumeGrid:
         return z_m / self.grid.cell_z_m - 0.5
 
     # -- sources and readings --------------------------------------------------------------
-    def add_mass(self, x_m: float, y_m: float, mass: float, z_m: float = 0.0) -> None:
-        """Deposit a point mass (cloud-in-cell); the part off the grid is lost."""
+    def _layers(self, z_m: float) -> list[tuple[int, float]]:
+        """The one or two grid layers around height z and their linear weights."""
+        g = self.grid
+        if g.n_z == 1:
+            return [(0, 1.0)]
+        gz = min(max(self._z_index(z_m), 0.0), g.n_z - 1.0)
+        k0 = min(math.floor(gz), g.n_z - 2)
+        fz = gz - k0
+        return [(k0, 1.0 - fz), (k0 + 1, fz)]
+
+    def _stencil(self, x_m: float, y_m: float, z_m: float) -> list[tuple[int, int, int, float]]:
+        """Cloud-in-cell: the grid values (k, j, i) around a point on the grid, with their
+        bi/tri-linear weights (nonzero weights only)."""
         g = self.grid
         gx, gy = self._fractional_index(x_m, y_m)
         i0, j0 = math.floor(gx), math.floor(gy)
         fx, fy = gx - i0, gy - j0
-        if g.n_z == 1:
-            layers = [(0, 1.0)]
-        else:
-            gz = min(max(self._z_index(z_m), 0.0), g.n_z - 1.0)
-            k0 = min(math.floor(gz), g.n_z - 2)
-            fz = gz - k0
-            layers = [(k0, 1.0 - fz), (k0 + 1, fz)]
-        density = mass / g.cell_volume
-        for k, wz in layers:
-            for j, wy in ((j0, 1.0 - fy), (j0 + 1, fy)):
-                if not 0 <= j < g.n_y:
-                    continue
-                for i, wx in ((i0, 1.0 - fx), (i0 + 1, fx)):
-                    if 0 <= i < g.n_x:
-                        self.psi[k, j, i] += density * wz * wy * wx
+        return [
+            (k, j, i, wz * wy * wx)
+            for k, wz in self._layers(z_m)
+            for j, wy in ((j0, 1.0 - fy), (j0 + 1, fy))
+            if 0 <= j < g.n_y and wy != 0.0
+            for i, wx in ((i0, 1.0 - fx), (i0 + 1, fx))
+            if 0 <= i < g.n_x and wx != 0.0
+        ]
+
+    def add_mass(self, x_m: float, y_m: float, mass: float, z_m: float = 0.0) -> None:
+        """Deposit a point mass (cloud-in-cell); the part off the grid is lost."""
+        density = mass / self.grid.cell_volume
+        for k, j, i, w in self._stencil(x_m, y_m, z_m):
+            self.psi[k, j, i] += density * w
 
     def value_at(self, x_m: float, y_m: float, z_m: float = 0.0) -> float:
         """psi at a point (bi/tri-linear); 0 off the grid."""
@@ -209,35 +219,15 @@ class PlumeGrid:
         gx, gy = self._fractional_index(x_m, y_m)
         if not (-1.0 < gx < g.n_x and -1.0 < gy < g.n_y):
             return 0.0
-        i0, j0 = math.floor(gx), math.floor(gy)
-        fx, fy = gx - i0, gy - j0
-        if g.n_z == 1:
-            layers = [(0, 1.0)]
-        else:
-            gz = min(max(self._z_index(z_m), 0.0), g.n_z - 1.0)
-            k0 = min(math.floor(gz), g.n_z - 2)
-            fz = gz - k0
-            layers = [(k0, 1.0 - fz), (k0 + 1, fz)]
         psi = self.psi
-        total = 0.0
-        for k, wz in layers:
-            for j, wy in ((j0, 1.0 - fy), (j0 + 1, fy)):
-                if not 0 <= j < g.n_y or wy == 0.0:
-                    continue
-                for i, wx in ((i0, 1.0 - fx), (i0 + 1, fx)):
-                    if 0 <= i < g.n_x and wx != 0.0:
-                        total += float(psi[k, j, i]) * wz * wy * wx
-        return total
+        return sum((float(psi[k, j, i]) * w for k, j, i, w in self._stencil(x_m, y_m, z_m)), 0.0)
 
     def plane(self, z_m: float = 0.0) -> np.ndarray:
         """The (n_y, n_x) field at height z (2-D: the field itself), on value_positions()."""
-        g = self.grid
-        if g.n_z == 1:
+        if self.grid.n_z == 1:
             return self.psi[0].copy()
-        gz = min(max(self._z_index(z_m), 0.0), g.n_z - 1.0)
-        k0 = min(math.floor(gz), g.n_z - 2)
-        fz = gz - k0
-        return np.asarray((1.0 - fz) * self.psi[k0] + fz * self.psi[k0 + 1])
+        (k0, w0), (k1, w1) = self._layers(z_m)
+        return np.asarray(w0 * self.psi[k0] + w1 * self.psi[k1])
 
     def total_mass(self) -> float:
         """Mass on the grid (sum psi * cell volume)."""

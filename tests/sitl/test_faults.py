@@ -130,8 +130,11 @@ def test_battery_faults_and_arm_rejection(cfg: Any, make_opts: Any, sitl_env: An
             await c.action.disarm()
             full = (await t.battery()).remaining_percent
             sitl.inject("drain", factor=300.0)
-            await asyncio.sleep(1.5)
-            drained = (await t.battery()).remaining_percent
+            # BATTERY_STATUS is a 0.5 Hz (wall) stream: wait for the drained value to show,
+            # rather than sleeping a fixed time that may fall between two messages.
+            drained = (await c.wait_until(
+                t.battery, lambda b: b.remaining_percent < full - 50.0, 6.0
+            )).remaining_percent
             sitl.inject("drain", factor=1.0)
             sitl.inject("battery_low")
             low = await c.wait_until(t.battery, lambda b: b.remaining_percent <= 15.0, 3.0)
@@ -144,7 +147,7 @@ def test_battery_faults_and_arm_rejection(cfg: Any, make_opts: Any, sitl_env: An
     r = asyncio.run(main())
     assert "COMMAND_DENIED" in str(r["refused"])
     assert any(t.startswith("Arming denied") for t in r["texts"])
-    # platform drain 0.0004/s x 300 over 7.5 simulated s: about 90 % gone
+    # platform drain 0.0004/s x 300: more than half gone within a few simulated seconds
     assert r["full"] > 95.0 and r["drained"] < r["full"] - 50.0
     assert r["low"] <= 15.0
     assert any("Low battery" in t for t in r["texts"])

@@ -218,6 +218,7 @@ class MissionRunner:
         timeout_s = self.cfg.vehicle.health_timeout_s
         await self._race(self.vehicle.wait_healthy(timeout_s))
         await self._race(self._wait_for_clock(timeout_s))
+        await self._race(self._refuse_a_vehicle_in_use(timeout_s))
         self.gas, self.wind = self._sensor_factory(self.vehicle.system)
         await self._race(self.gas.start())
         await self._race(self.wind.start())
@@ -228,6 +229,23 @@ class MissionRunner:
                     battery=self.state.battery_remaining)
         if self.notifier is not None:
             self.notifier.ready()
+
+    async def _refuse_a_vehicle_in_use(self, timeout_s: float) -> None:
+        """Never start a mission on a vehicle that is armed or flying: after a crash and a
+        restart (systemd Restart=on-failure) the vehicle is in the autopilot's or a pilot's
+        hands, and arming or taking off again would fight them. Ends hands-off."""
+        try:
+            async with asyncio.timeout(timeout_s):
+                while self.state.landed_state == "UNKNOWN":
+                    await asyncio.sleep(0.02)
+        except TimeoutError as exc:
+            raise VehicleError(f"no landed state (EXTENDED_SYS_STATE) in {timeout_s:g} s") \
+                from exc
+        if self.state.armed or self.state.in_air:
+            self._failsafe("vehicle_in_use", "hands_off", armed=self.state.armed,
+                           landed_state=self.state.landed_state)
+            raise EndMission(Ending(Status.FAILED, "vehicle_already_armed_or_flying",
+                                    EndAction.NONE))
 
     async def _wait_for_clock(self, timeout_s: float) -> None:
         try:

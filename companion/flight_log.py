@@ -129,7 +129,8 @@ def iter_records(
                 record["_line"] = number
                 yield record
         except UnicodeDecodeError as exc:
-            raise LogFormatError(f"{p}:{number + 1}: not UTF-8 text") from exc
+            # the file is decoded in blocks, so only "after the last good line" is exact
+            raise LogFormatError(f"{p}: not UTF-8 text after line {number}") from exc
 
 
 def read_log(path: str | Path) -> list[dict[str, Any]]:

@@ -155,9 +155,7 @@ class EstimatorConfig(_Model):
     sigma2_m2ps: float = Field(1e-3, gt=0.0, description="sigma_x^2 = sigma_y^2")
     mu: float = Field(0.95, gt=0.0, le=1.0, description="P(detect | detectable pollutant)")
     threshold: float = Field(0.5, description="reading above which a sample is a detection")
-    history_window_s: float = Field(
-        300.0, gt=0.0, description="release times older than this drop"
-    )
+    history_window_s: float = Field(300.0, gt=0.0, description="release times older than this drop")
     history_max_entries: int = Field(
         512, ge=1, le=100_000, description="at most this many release times kept (newest win)"
     )
@@ -223,6 +221,22 @@ class PlannerConfig(_Model):
         0.25, gt=0.0, le=1.0, description="upwind pass ends in clean air: readings below this x max"
     )
     refine_settled_pairs: int = Field(1, ge=1, le=20, description="settled pairs in a row to stop")
+    refine_end_fraction: float = Field(
+        0.0, ge=0.0, le=1.0,
+        description="passes centre on the upwind end of readings >= this x max (0: on b)",
+    )  # fmt: skip
+    refine_end_across_m: float = Field(
+        0.10, gt=0.0, description="... counting only readings this close to the axis through b"
+    )
+    approach_reading: float = Field(
+        math.inf, gt=0.0, description="isa-lmls: a reading this high starts the upwind zigzag"
+    )
+    approach_half_m: float = Field(0.18, gt=0.0, description="zigzag half width across the wind")
+    approach_pitch_m: float = Field(0.04, gt=0.0, description="zigzag: each leg this much upwind")
+    approach_max_legs: int = Field(16, ge=1, le=1000, description="zigzag: at most this many legs")
+    approach_clean_legs: int = Field(
+        2, ge=1, le=100, description="zigzag ends after this many legs in a row without detection"
+    )
     wind_tau_s: float = Field(10.0, gt=0.0, description="time constant of the mean wind")
     tail_s: float = Field(0.5, gt=0.0, description="a leg's end: its readings of this last time")
     survey: tuple[tuple[float, float], ...] = Field(
@@ -234,6 +248,8 @@ class PlannerConfig(_Model):
     def _check(self) -> PlannerConfig:
         if self.t_min > self.t0:
             raise ValueError("t_min must not exceed t0")
+        if math.isfinite(self.approach_reading) and 2.0 * self.approach_half_m < self.gamma_m:
+            raise ValueError("approach_half_m must be at least gamma_m / 2 (each leg >= gamma)")
         return self
 
 

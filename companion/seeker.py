@@ -34,6 +34,7 @@ import numpy as np
 from companion.config import Config
 from companion.estimator import LikelihoodMap, ReadingTracker, SourceEstimate, estimate_source
 from companion.planner.annealing import temperature
+from companion.planner.approach import UpwindZigzag
 from companion.planner.directions import (
     DirectionRule,
     GreedySearch,
@@ -52,6 +53,7 @@ from companion.planner.integrated import (
     metaheuristic_step_m,
     normalised_leg_mean,
 )
+from companion.planner.plume_end import StrongReadings, pass_centre
 from companion.planner.refine import CrossingRefiner
 from companion.planner.survey import Survey
 from companion.samples import Sample, Waypoint
@@ -106,6 +108,13 @@ class Seeker:
         self._heading: Vec | None = None
         self._leg_upwind: Vec | None = None  # -mean wind of a leg with detections
         self._refiner: CrossingRefiner | None = None
+        self._approach: UpwindZigzag | None = None
+        self._last_leg_detected = False
+        self._strong = (
+            StrongReadings(pc.refine_end_fraction)
+            if name == "isa-lmls" and pc.refine_end_fraction > 0.0
+            else None
+        )
         self._wind_mean = np.zeros(2)
         self._wind_t_s: float | None = None
         self._wind_t0_s: float | None = None
@@ -133,6 +142,8 @@ class Seeker:
         self.samples_taken += 1
         self.detections += int(detection)
         self.tracker.add(sample.reading, sample.x_m, sample.y_m)
+        if self._strong is not None:
+            self._strong.add(sample.reading, sample.x_m, sample.y_m)
         self._feed_map(sample, detection)
         self._leg_sum += sample.reading
         self._leg_n += 1
@@ -256,6 +267,7 @@ class Seeker:
         if self._leg_start is not None and float(np.hypot(*(p - self._leg_start))) > 1e-6:
             self._heading = unit(p - self._leg_start)
         self._leg_start = p
+        self._last_leg_detected = self._leg_detections > 0
         self._leg_upwind = (
             unit(-self._wind_mean) if self._leg_detections and np.any(self._wind_mean) else None
         )
@@ -275,9 +287,14 @@ class Seeker:
             top = self.tracker.top()
             b = np.array([sum(r[1] for r in top), sum(r[2] for r in top)]) / len(top)
             upwind = -self._wind_mean if np.any(self._wind_mean) else -self._heading_or_x()
+            if self._strong is not None:  # fly over the plume's upwind end (plume_end.py)
+                b = pass_centre(b, upwind, self._strong.positions(), pc.refine_end_across_m)
             tail = float(np.mean(self._recent)) if self._recent else 0.0
             tail_ratio = tail / self._psi_max if self._psi_max > 0.0 else 0.0
             return self._refiner.next_point(p, b, upwind, tail_ratio)
+        point = self._approach_point(p)
+        if point is not None:
+            return point
         prev = self._prev_leg_mean
         self._prev_leg_mean = leg_mean
         heading = self._heading if self._heading is not None else random_direction(self._rng)
@@ -305,6 +322,22 @@ class Seeker:
             step = move.direction * metaheuristic_step_m(pc.gamma_m, pc.zeta, move)
         length = float(np.hypot(*step))
         return self.fence.place(p, unit(step, fallback=move.direction), length, pc.gamma_m)
+
+    def _approach_point(self, p: Vec) -> Vec | None:
+        """The next zigzag leg after a high reading (approach.py), or None: not (or no more)."""
+        pc = self.cfg.planner
+        if self.planner != "isa-lmls" or self._best_xy is None:
+            return None
+        if self._approach is None:
+            if self._psi_max < pc.approach_reading or not np.any(self._wind_mean):
+                return None
+            self._approach = UpwindZigzag(
+                self.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,
+                pc.approach_max_legs, pc.approach_clean_legs,
+            )  # fmt: skip
+        return self._approach.next_point(
+            p, self._best_xy, -self._wind_mean, self._last_leg_detected
+        )
 
     # -------------------------------------------------------------- estimates
     def estimate(self) -> SourceEstimate:

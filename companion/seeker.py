@@ -116,6 +116,7 @@ class Seeker:
             else None
         )
         self._wind_mean = np.zeros(2)
+        self._speed_mean = 0.0
         self._wind_t_s: float | None = None
         self._wind_t0_s: float | None = None
         tail_n = max(1, round(cfg.sensors.sample_rate_hz * pc.tail_s))
@@ -163,7 +164,7 @@ class Seeker:
         return detection
 
     def _update_wind_mean(self, sample: Sample) -> None:
-        """Mean of the measured wind over the last ``wind_tau_s`` (exponential weights).
+        """Mean of the measured wind (and of its speed) over the last ``wind_tau_s``.
 
         Until ``wind_tau_s`` has passed since the first sample, the weight of a new
         sample is at least dt / (elapsed + dt), so the mean is the plain mean of all the
@@ -171,8 +172,10 @@ class Seeker:
         gust.
         """
         wind = np.array([sample.wind_u_mps, sample.wind_v_mps])
+        speed = math.hypot(sample.wind_u_mps, sample.wind_v_mps)
         if self._wind_t_s is None or self._wind_t0_s is None:
             self._wind_mean = wind
+            self._speed_mean = speed
             self._wind_t0_s = sample.t_s
         else:
             dt = max(sample.t_s - self._wind_t_s, 0.0)
@@ -181,12 +184,22 @@ class Seeker:
             if dt > 0.0:
                 a = max(a, dt / (elapsed + dt))  # the (n+1)-th sample of a plain mean: 1/(n+1)
             self._wind_mean = self._wind_mean + a * (wind - self._wind_mean)
+            self._speed_mean += a * (speed - self._speed_mean)
         self._wind_t_s = sample.t_s
 
     @property
     def mean_wind_mps(self) -> tuple[float, float]:
         """The mean measured wind (u, v) the planner leans against (``wind_tau_s``)."""
         return (float(self._wind_mean[0]), float(self._wind_mean[1]))
+
+    @property
+    def wind_steadiness(self) -> float:
+        """|mean wind| / mean wind speed over ``wind_tau_s``: 1 in a steady wind, less the
+        more the direction swings (about exp(−σ²/2) for a direction std σ; 1 before any
+        wind is measured)."""
+        if self._speed_mean <= 0.0:
+            return 1.0
+        return min(1.0, float(np.hypot(*self._wind_mean)) / self._speed_mean)
 
     def _heading_or_x(self) -> Vec:
         return self._heading if self._heading is not None else np.array([1.0, 0.0])
@@ -331,6 +344,8 @@ class Seeker:
         if self._approach is None:
             if self._psi_max < pc.approach_reading or not np.any(self._wind_mean):
                 return None
+            if self.wind_steadiness > pc.approach_max_steadiness:
+                return None  # a steady wind: ISA climbs the plume without the zigzag
             self._approach = UpwindZigzag(
                 self.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,
                 pc.approach_max_legs, pc.approach_clean_legs,

@@ -13,7 +13,10 @@ from companion.planner.geofence import Vec, rotate, unit
 from companion.samples import Sample, Waypoint
 from companion.seeker import Seeker
 
-QBALL = load_config(default_config_path())
+# The flights below blow a constant wind (steadiness 1); the qball config zigzags only in
+# a swinging one (approach_max_steadiness 0.9), tested at the end.
+QBALL_AS_SHIPPED = load_config(default_config_path())
+QBALL = QBALL_AS_SHIPPED.with_overrides(planner={"approach_max_steadiness": 1.0})
 PC = QBALL.planner
 N_SURVEY = len(PC.survey)
 STEPS = 5  # samples per leg, the last one at the waypoint
@@ -190,3 +193,34 @@ def test_without_a_plume_end_fraction_the_passes_centre_on_the_three_best() -> N
     b, start, end = _first_pass(0.0)
     assert _distance_to_segment(b, start, end) < 1e-9
     assert _distance_to_segment(END_OF_PLUME, start, end) > 0.1
+
+
+def test_the_wind_steadiness_is_one_in_a_steady_wind_and_lower_in_a_swinging_one() -> None:
+    steady = Seeker(QBALL, np.random.default_rng(0))
+    swinging = Seeker(QBALL, np.random.default_rng(0))
+    for i in range(100):
+        t = 0.1 * i
+        steady.add_sample(Sample(t, 1.0, 1.0, 0.0, -0.05, 0.0))
+        a = math.radians(45.0 if (i // 10) % 2 else -45.0)  # swings +-45 deg every second
+        swinging.add_sample(Sample(t, 1.0, 1.0, 0.0, -0.05 * math.cos(a), 0.05 * math.sin(a)))
+    assert steady.wind_steadiness == pytest.approx(1.0)
+    assert swinging.wind_steadiness == pytest.approx(math.cos(math.radians(45.0)), abs=0.03)
+
+
+@pytest.mark.parametrize(("swinging", "zigzag"), [(False, False), (True, True)])
+def test_the_shipped_config_zigzags_only_in_a_swinging_wind(swinging: bool, zigzag: bool) -> None:
+    seeker = Seeker(QBALL_AS_SHIPPED, np.random.default_rng(3))
+    assert QBALL_AS_SHIPPED.planner.approach_max_steadiness < 1.0
+    flight = _Flight(seeker, _high_then(DETECTION))
+    if swinging:  # the wind turns +-45 deg about (-0.03, -0.03) on every sample
+        real_add = seeker.add_sample
+
+        def add(sample: Sample) -> bool:
+            a = math.radians(45.0 if round(sample.t_s * 10) % 2 else -45.0)
+            u, v = sample.wind_u_mps, sample.wind_v_mps
+            turned = (u * math.cos(a) - v * math.sin(a), u * math.sin(a) + v * math.cos(a))
+            return real_add(Sample(sample.t_s, sample.x_m, sample.y_m, sample.reading, *turned))
+
+        seeker.add_sample = add  # type: ignore[method-assign]
+    flight.fly(N_SURVEY + 1 + 3)
+    assert (seeker._approach is not None) is zigzag

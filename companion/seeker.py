@@ -11,7 +11,10 @@ Planners (``planner`` argument, default ``cfg.planner.name``):
 - ``gs``, ``sa``, ``ts``, ``isa``: the metaheuristics of section 4 alone (eqs. 9–12),
   no survey, fixed steps (see ``companion.planner.integrated``).
 - ``isa-lmls``: the paper's method (Fig. 7): the deterministic survey P0 → P1, then ISA
-  whose lost-gradient moves head for the LMLS heuristic h (eqs. 27–28).
+  whose lost-gradient moves head for the LMLS heuristic h (eqs. 27–28). Our additions,
+  each in its own module: in a swinging wind a high reading starts a zigzag up the
+  plume's axis (``planner.approach``); a very high one starts the passes over the
+  estimate (``planner.refine``), centred on the plume's upwind end (``planner.plume_end``).
 
 Fig. 7 at every waypoint p_k (phase "seek"): [ψ_k] is the mean reading of the leg
 p_{k−1} → p_k, Δψ = ([ψ_k] − [ψ_{k−1}]) / ψ_max (eq. 6 on normalised readings), T_k =

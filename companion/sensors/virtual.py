@@ -85,7 +85,11 @@ class _MissionClockPacer:
             now_loop, now_s = loop.time(), self._clock()
             self._measure(now_loop, now_s)
             next_s = self._next_s
-            if next_s is None or abs(now_s - next_s) > self._period_s:
+            # A clock standing still (no telemetry) sits exactly one period before next_s;
+            # only a jump of more than 1.5 periods restarts the grid. At exactly one period
+            # a rounding error could restart it on every call, returning the same time
+            # again and again without ever sleeping: a busy loop that starves the event loop.
+            if next_s is None or abs(now_s - next_s) > 1.5 * self._period_s:
                 next_s = now_s  # first sample, or the clock jumped: restart the grid
             if now_s >= next_s:
                 self._next_s = next_s + self._period_s

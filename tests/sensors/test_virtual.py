@@ -151,3 +151,55 @@ def test_virtual_pair_reads_the_builtin_simulated_world() -> None:
     assert g is not None and w is not None
     assert math.isfinite(g.value) and g.value >= 0.0
     assert (w.u_mps, w.v_mps) == pytest.approx(reference.wind(sx, sy, w.t_s))
+
+
+class StepClock:
+    """A mission clock that runs at 1x, then stands still at ``stop_s`` (telemetry lost)."""
+
+    def __init__(self, stop_s: float) -> None:
+        self.stop_s = stop_s
+        self._t0 = asyncio.get_running_loop().time()
+
+    def __call__(self) -> float:
+        return min(asyncio.get_running_loop().time() - self._t0, self.stop_s)
+
+
+class BoundedWorld(LinearWorld):
+    """Raises after 100 readings, so a sensor stuck in a busy loop ends instead of hanging."""
+
+    def concentration(self, x: float, y: float, t: float) -> float:
+        if len(self.calls) >= 100:
+            raise RuntimeError("the sensor read the world 100 times: a busy loop")
+        return super().concentration(x, y, t)
+
+
+# 50.335 + 0.1 - 50.335 rounds to just above 0.1: a pacer that took "more than one period
+# from the next sample time" for a jump restarted its grid on every call at this time.
+@pytest.mark.parametrize("stop_s", [0.05, 50.335])
+def test_a_clock_standing_still_gives_no_more_samples_and_never_starves_the_loop(
+    stop_s: float,
+) -> None:
+    async def main() -> tuple[int, int, list[float]]:
+        clock = StepClock(stop_s)
+        clock._t0 -= stop_s  # the clock is at stop_s at once and stays there
+        world = BoundedWorld()
+        sensor = VirtualGasSensor(world, clock, lambda: (1.0, 1.0), 10.0)
+        ticks = 0
+
+        async def ticker() -> None:  # another task on the loop: does it get to run?
+            nonlocal ticks
+            while True:
+                await asyncio.sleep(0.01)
+                ticks += 1
+
+        tick_task = asyncio.get_running_loop().create_task(ticker())
+        await sensor.start()
+        await asyncio.sleep(0.5)
+        await sensor.stop()
+        tick_task.cancel()
+        return sensor.stats.accepted, ticks, [t for _, _, t in world.calls]
+
+    accepted, ticks, times = asyncio.run(main())
+    assert accepted == 1  # one sample at the frozen time, then nothing until it moves
+    assert times == [stop_s]
+    assert ticks >= 20  # the loop kept running other tasks (50 at 10 ms, less on a busy box)

@@ -1,0 +1,138 @@
+"""How often the LMLS credible regions hold the true source (calibration, not speed).
+
+A 90 % credible region should hold the source in about 90 % of missions. This flies
+``--missions`` batch missions per scenario with the shipped config (the planner as it is)
+and, beside the Seeker's own map, feeds the very same map updates to maps with other
+false-alarm probabilities (``--false-alarms``; 0 is the paper's model, the shipped one).
+At the end of each mission it takes each map's posterior, tempered by κ (``--kappas``:
+p^κ renormalised, which with a uniform prior is the posterior of likelihoods raised to
+κ, i.e. each update counted as κ of an independent sample), and checks whether the
+source's cell lies in its smallest 50 % and 90 % regions. One JSON line per
+(scenario, false alarm, κ, mass): coverage and the median region size in cells.
+
+    .venv/bin/python benchmarks/bench_credible.py --json --missions 40 --first-seed 800
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import statistics
+import sys
+from typing import Any
+
+import numpy as np
+
+import sim.batch
+from companion.config import default_config_path, load_config
+from companion.estimator import LikelihoodMap
+from companion.samples import Sample
+from companion.seeker import Seeker
+from sim.scenarios import make_scenario
+
+MASSES = (0.5, 0.9)
+
+
+class _ShadowSeeker(Seeker):
+    """The shipped Seeker, whose map updates are also fed to maps with other p_fa."""
+
+    false_alarms: tuple[float, ...] = ()
+    last: _ShadowSeeker | None = None
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.shadows = {
+            p: LikelihoodMap(
+                self.cfg.estimator.model_copy(update={"false_alarm": p}), self.cfg.arena.bounds
+            )
+            for p in self.false_alarms
+        }
+        _ShadowSeeker.last = self
+
+    def _update_map(self, sample: Sample, detection: bool) -> None:
+        super()._update_map(sample, detection)
+        for lmap in self.shadows.values():
+            lmap.update(
+                sample.t_s, sample.x_m, sample.y_m, sample.wind_u_mps, sample.wind_v_mps,
+                detection,
+            )  # fmt: skip
+
+
+def covers(log_p: np.ndarray, cell: tuple[int, int], kappa: float, mass: float) -> tuple[bool, int]:
+    """(the cell is in the smallest region of ``mass`` of p^κ, that region's size in cells)."""
+    q = np.exp(kappa * (log_p - np.max(log_p)))
+    q /= q.sum()
+    order = np.sort(q.ravel())[::-1]
+    n = min(int(np.searchsorted(np.cumsum(order), mass)) + 1, int(order.size))
+    return bool(q[cell] >= order[n - 1]), n
+
+
+def bench(args: argparse.Namespace) -> list[dict[str, Any]]:
+    cfg = load_config(args.config)
+    _ShadowSeeker.false_alarms = tuple(args.false_alarms)
+    sim.batch.Seeker = _ShadowSeeker  # type: ignore[misc]  # run_mission builds this one
+    rows = []
+    for scenario in args.scenarios:
+        hits: dict[tuple[float, float, float], list[tuple[bool, int]]] = {}
+        for i in range(args.missions):
+            world = make_scenario(cfg, scenario, args.first_seed + i)
+            sim.batch.run_mission(cfg, world)
+            seeker = _ShadowSeeker.last
+            assert seeker is not None
+            for p_fa, lmap in seeker.shadows.items():
+                x0, _, y0, _ = cfg.arena.bounds
+                col = min(int((world.source_xy[0] - x0) / lmap.cell_m[0]), lmap.shape[1] - 1)
+                row = min(int((world.source_xy[1] - y0) / lmap.cell_m[1]), lmap.shape[0] - 1)
+                for kappa in args.kappas:
+                    for mass in MASSES:
+                        hits.setdefault((p_fa, kappa, mass), []).append(
+                            covers(lmap.log_p, (row, col), kappa, mass)
+                        )
+            print(f"bench_credible: {scenario} {i + 1}/{args.missions}", file=sys.stderr)
+        for (p_fa, kappa, mass), results in sorted(hits.items()):
+            rows.append(
+                {
+                    "scenario": scenario,
+                    "false_alarm": p_fa,
+                    "kappa": kappa,
+                    "mass": mass,
+                    "missions": len(results),
+                    "first_seed": args.first_seed,
+                    "coverage": sum(hit for hit, _ in results) / len(results),
+                    "median_cells": statistics.median(n for _, n in results),
+                }
+            )
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--config", default=str(default_config_path()))
+    ap.add_argument("--scenarios", type=lambda s: s.split(","), default=["exp1", "exp3"])
+    ap.add_argument("--missions", type=int, default=40)
+    ap.add_argument("--first-seed", type=int, default=800)
+    ap.add_argument(
+        "--false-alarms", type=lambda s: [float(v) for v in s.split(",")], default=[0.0, 1e-4]
+    )
+    ap.add_argument(
+        "--kappas", type=lambda s: [float(v) for v in s.split(",")], default=[1.0, 0.1, 0.03]
+    )
+    ap.add_argument("--json", action="store_true", help="one JSON line per row")
+    args = ap.parse_args()
+    for row in bench(args):
+        if args.json:
+            print(json.dumps(row))
+        else:
+            print(
+                f"{row['scenario']:7s} p_fa {row['false_alarm']:<7g} kappa {row['kappa']:<5g} "
+                f"{row['mass']:.0%} region: holds the source in {row['coverage']:.0%} "
+                f"of {row['missions']}, median {row['median_cells']} cells"
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -2,8 +2,9 @@
 
 A 90 % credible region should hold the source in about 90 % of missions. This flies
 ``--missions`` batch missions per scenario with the shipped config (the planner as it is)
-and, beside the Seeker's own map, feeds the very same map updates to maps with other
-false-alarm probabilities (``--false-alarms``; 0 is the paper's model, the shipped one).
+and, beside the Seeker's own maps, feeds the very same map updates to maps with the
+false-alarm probabilities ``--false-alarms`` (0 is the paper's model, the planner's map;
+the shipped credible regions use 1e-4 with κ = 0.03).
 At the end of each mission it takes each map's posterior, tempered by κ (``--kappas``:
 p^κ renormalised, which with a uniform prior is the posterior of likelihoods raised to
 κ, i.e. each update counted as κ of an independent sample), and checks whether the

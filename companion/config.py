@@ -179,6 +179,13 @@ class EstimatorConfig(_Model):
     )
     prehistory_step_s: float = Field(0.5, gt=0.0, description="spacing of those releases")
     map_log_interval_s: float = Field(2.0, gt=0.0, description="map snapshot in the log every")
+    credible_false_alarm: float = Field(
+        0.0, ge=0.0, lt=1.0,
+        description="credible regions: from a map with this p_fa (the planner's map keeps its own)",
+    )  # fmt: skip
+    credible_kappa: float = Field(
+        1.0, gt=0.0, le=1.0, description="... tempered: each update counts as kappa of a sample"
+    )
 
 
 class PlannerConfig(_Model):

@@ -35,7 +35,13 @@ from typing import Literal
 import numpy as np
 
 from companion.config import Config
-from companion.estimator import LikelihoodMap, ReadingTracker, SourceEstimate, estimate_source
+from companion.estimator import (
+    CredibleRegion,
+    LikelihoodMap,
+    ReadingTracker,
+    SourceEstimate,
+    estimate_source,
+)
 from companion.planner.annealing import temperature
 from companion.planner.approach import UpwindZigzag
 from companion.planner.directions import (
@@ -91,6 +97,16 @@ class Seeker:
         pc = cfg.planner
         self.fence = Geofence.from_arena(cfg.arena.bounds, cfg.arena.geofence_margin_m, pc.gamma_m)
         self.lmap: LikelihoodMap = LikelihoodMap(cfg.estimator, cfg.arena.bounds)
+        # The credible regions come from a map with the reporting false-alarm probability
+        # (the planner's h keeps the paper's), tempered by credible_kappa (credible_region.py).
+        ec = cfg.estimator
+        self.region_map: LikelihoodMap = (
+            self.lmap
+            if ec.credible_false_alarm == ec.false_alarm
+            else LikelihoodMap(
+                ec.model_copy(update={"false_alarm": ec.credible_false_alarm}), cfg.arena.bounds
+            )
+        )
         self.tracker = ReadingTracker()
         self._survey = Survey(pc.survey, self.fence, pc.gamma_m) if name == "isa-lmls" else None
         self.phase: Phase = "survey" if self._survey is not None else "seek"
@@ -226,9 +242,10 @@ class Seeker:
             self._update_map(sample, detection)
 
     def _update_map(self, sample: Sample, detection: bool) -> None:
-        self.lmap.update(
-            sample.t_s, sample.x_m, sample.y_m, sample.wind_u_mps, sample.wind_v_mps, detection
-        )
+        fields = (sample.t_s, sample.x_m, sample.y_m, sample.wind_u_mps, sample.wind_v_mps)
+        self.lmap.update(*fields, detection)
+        if self.region_map is not self.lmap:
+            self.region_map.update(*fields, detection)
 
     def request_stop(self, reason: str) -> None:
         """An external stop (emergency, operator, failsafe): the mission is over."""
@@ -358,6 +375,14 @@ class Seeker:
         )
 
     # -------------------------------------------------------------- estimates
+    def credible_p(self) -> np.ndarray:
+        """The map the credible regions are taken from: ``region_map``'s p^κ."""
+        return self.region_map.tempered_p(self.cfg.estimator.credible_kappa)
+
+    def credible_region(self, mass: float) -> CredibleRegion:
+        """The smallest set of cells holding ``mass`` of :meth:`credible_p`."""
+        return self.region_map.credible_region(mass, self.cfg.estimator.credible_kappa)
+
     def estimate(self) -> SourceEstimate:
         """The best source estimate now: the three best readings' centroid, else the map."""
         surveying = self.phase == "survey" or self._stopped_in == "survey"

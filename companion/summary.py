@@ -122,19 +122,25 @@ def estimate_record(x_m: float, y_m: float, method: str) -> dict[str, Any]:
     return {"x": x_m, "y": y_m, "method": method}
 
 
-def map_record(lmap: Any) -> dict[str, Any]:
-    """Fields of a ``map`` log record: shape [n_y, n_x], cell_m, origin_m, p (rows y)."""
-    return {
+def map_record(seeker: Any) -> dict[str, Any]:
+    """Fields of a ``map`` log record: shape [n_y, n_x], cell_m, origin_m, p (rows y), and
+    ``region_p``, the map the credible regions are taken from, when it is not ``p``."""
+    lmap = seeker.lmap
+    record: dict[str, Any] = {
         "shape": [int(lmap.shape[0]), int(lmap.shape[1])],
         "cell_m": [float(lmap.cell_m[0]), float(lmap.cell_m[1])],
         "origin_m": [float(lmap.origin_m[0]), float(lmap.origin_m[1])],
         "p": lmap.p.tolist(),
     }
+    region_p = seeker.credible_p()
+    if region_p is not lmap.p:
+        record["region_p"] = region_p.tolist()
+    return record
 
 
-def _credible(lmap: Any, mass: float) -> dict[str, Any]:
+def _credible(seeker: Any, mass: float) -> dict[str, Any]:
     """{"mass", "cells", "bbox_m": [x_min, x_max, y_min, y_max]} of the credible region."""
-    record: dict[str, Any] = lmap.credible_region(mass).to_record()
+    record: dict[str, Any] = seeker.credible_region(mass).to_record()
     return record
 
 
@@ -159,8 +165,8 @@ def summary_record(
         "stop_reason": seeker.stop_reason,
         "planner": seeker.planner,
         "estimate": {"x": est.x_m, "y": est.y_m, "method": est.method},
-        "credible_50": _credible(seeker.lmap, 0.5),
-        "credible_90": _credible(seeker.lmap, 0.9),
+        "credible_50": _credible(seeker, 0.5),
+        "credible_90": _credible(seeker, 0.9),
         "waypoints": len(seeker.waypoints),
         "time_s": metrics.time_s,
         "path_m": metrics.path_m,

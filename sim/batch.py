@@ -63,7 +63,7 @@ class _Log:
             return
         due = self._last_map_t is None or t - self._last_map_t >= self._map_interval_s
         if force or due:
-            self.writer.write("map", t, **map_record(seeker.lmap))
+            self.writer.write("map", t, **map_record(seeker))
             self._last_map_t = t
 
 

@@ -86,7 +86,7 @@ def test_summary_without_truth_has_no_error() -> None:
 
 def test_map_record_is_a_full_snapshot_that_sums_to_one() -> None:
     seeker = Seeker(QBALL, np.random.default_rng(1))
-    rec = map_record(seeker.lmap)
+    rec = map_record(seeker)
     n_y, n_x = rec["shape"]
     assert len(rec["p"]) == n_y and len(rec["p"][0]) == n_x
     assert sum(map(sum, rec["p"])) == pytest.approx(1.0)

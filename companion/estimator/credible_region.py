@@ -4,6 +4,12 @@ DESIGN.md asks for the 50% and 90% regions even when the search fails (the paper
 "most probable areas"). Sorting the cells by probability (highest first) and taking
 the shortest prefix whose mass reaches the target gives the smallest such set; with
 one shared order, a region of lower mass is always inside one of higher mass.
+
+Calibration (``tempered``, our addition; docs/benchmarks/lmls.md, "Calibration"): the
+paper's map treats every 2 Hz update as an independent sample, so its regions shrink to
+one cell that holds the true source in 0–5 % of missions. The regions the product reports
+come from ``p^κ`` renormalised: with the uniform prior that is the posterior of every
+likelihood raised to κ, each update counting as κ of an independent sample.
 """
 
 from __future__ import annotations
@@ -12,6 +18,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+
+def tempered(log_p: NDArray[np.float64], kappa: float) -> NDArray[np.float64]:
+    """``p^κ / Σ p^κ`` from ``log p`` (0 < κ ≤ 1; κ = 1 gives p back)."""
+    if not 0.0 < kappa <= 1.0:
+        raise ValueError(f"kappa must lie in (0, 1], got {kappa}")
+    q = np.exp(kappa * (log_p - np.max(log_p)))
+    return np.asarray(q / q.sum(), dtype=np.float64)
 
 
 @dataclass(frozen=True)

@@ -69,7 +69,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.config import EstimatorConfig
-from companion.estimator.credible_region import CredibleRegion, smallest_credible_region
+from companion.estimator.credible_region import CredibleRegion, smallest_credible_region, tempered
 from companion.estimator.release_history import ReleaseHistory
 
 FloatArray = NDArray[np.float64]
@@ -375,9 +375,13 @@ class LikelihoodMap:
         iy, ix = np.unravel_index(int(np.argmax(self._p)), self.shape)
         return float(self.centers_x[ix]), float(self.centers_y[iy])
 
-    def credible_region(self, mass: float) -> CredibleRegion:
-        """The smallest set of cells holding at least ``mass`` of the map."""
-        return smallest_credible_region(self._p, mass, self.origin_m, self.cell_m)
+    def tempered_p(self, kappa: float = 1.0) -> FloatArray:
+        """``p^κ`` renormalised (credible_region.py's calibration); κ = 1: p itself."""
+        return self._p if kappa == 1.0 else tempered(self._log_p, kappa)
+
+    def credible_region(self, mass: float, kappa: float = 1.0) -> CredibleRegion:
+        """The smallest set of cells holding at least ``mass`` of the map (``p^κ``)."""
+        return smallest_credible_region(self.tempered_p(kappa), mass, self.origin_m, self.cell_m)
 
     def to_record(self) -> dict[str, object]:
         """DESIGN.md's ``map`` log record fields: shape, cell_m, origin_m, p (rows y)."""

@@ -390,7 +390,7 @@ class MissionRunner:
         self._write("estimate", **estimate_record(est.x_m, est.y_m, est.method))
 
     def _write_map(self) -> None:
-        self._write("map", **map_record(self.seeker.lmap))
+        self._write("map", **map_record(self.seeker))
 
     # ------------------------------------------------------------------ ticks
 

@@ -120,7 +120,7 @@ def _draw_overview(ax: Axes, flight: FlightData) -> None:
     if flight.maps:
         last = flight.maps[-1]
         for q, alpha, ls in ((0.9, 0.16, "--"), (0.5, 0.38, "-")):
-            mask = credible_mask(last.p, q)
+            mask = credible_mask(last.credible_p, q)
             fill = np.where(mask, 1.0, np.nan)
             ax.imshow(fill, origin="lower", extent=last.extent, cmap="Blues", vmin=0, vmax=1,
                       alpha=alpha, interpolation="nearest", zorder=2)

@@ -31,7 +31,11 @@ PLAUSIBLE_LIMIT = 1e9  # no time (s), position (m) or reading in a log is larger
 
 @dataclass(frozen=True)
 class MapSnapshot:
-    """One LMLS snapshot: ``p[row y, column x]`` over cells of ``cell_x_m`` × ``cell_y_m``."""
+    """One LMLS snapshot: ``p[row y, column x]`` over cells of ``cell_x_m`` × ``cell_y_m``.
+
+    ``region_p`` is the map the credible regions are taken from when the log says it is
+    not ``p`` (``[estimator] credible_*``); ``credible_p`` is whichever applies.
+    """
 
     t_s: float
     p: FloatArray
@@ -39,6 +43,11 @@ class MapSnapshot:
     origin_y_m: float
     cell_x_m: float
     cell_y_m: float
+    region_p: FloatArray | None = None
+
+    @property
+    def credible_p(self) -> FloatArray:
+        return self.p if self.region_p is None else self.region_p
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
@@ -168,6 +177,8 @@ def _map_snapshot(record: dict[str, Any], where: str) -> MapSnapshot:
         cell_x_m, cell_y_m = (float(v) for v in record["cell_m"])
         origin_x_m, origin_y_m = (float(v) for v in record["origin_m"])
         p = np.array(record["p"], dtype=float)
+        raw_region = record.get("region_p")
+        region_p = None if raw_region is None else np.array(raw_region, dtype=float)
         geometry = (cell_x_m, cell_y_m, origin_x_m, origin_y_m)
         if not all(abs(v) <= PLAUSIBLE_LIMIT for v in geometry):
             raise ValueError("cell_m or origin_m out of range")
@@ -176,12 +187,19 @@ def _map_snapshot(record: dict[str, Any], where: str) -> MapSnapshot:
             f"{where}: 'map' record needs shape [n_y, n_x], cell_m [L_x, L_y], "
             f"origin_m [x, y] and p (nested lists): {exc}"
         ) from exc
-    if p.shape != (n_y, n_x):
-        raise LogFormatError(f"{where}: 'map' p has shape {list(p.shape)}, expected {[n_y, n_x]}")
     if not (cell_x_m > 0 and cell_y_m > 0):
         raise LogFormatError(f"{where}: 'map' cell_m must be positive")
-    if not np.all(np.isfinite(p)) or np.any(p < 0):
-        raise LogFormatError(f"{where}: 'map' p must hold finite non-negative probabilities")
+    for name, values in (("p", p), ("region_p", region_p)):
+        if values is None:
+            continue
+        if values.shape != (n_y, n_x):
+            raise LogFormatError(
+                f"{where}: 'map' {name} has shape {list(values.shape)}, expected {[n_y, n_x]}"
+            )
+        if not np.all(np.isfinite(values)) or np.any(values < 0):
+            raise LogFormatError(
+                f"{where}: 'map' {name} must hold finite non-negative probabilities"
+            )
     return MapSnapshot(
         t_s=_number(record, "t", where),
         p=p,
@@ -189,6 +207,7 @@ def _map_snapshot(record: dict[str, Any], where: str) -> MapSnapshot:
         origin_y_m=origin_y_m,
         cell_x_m=cell_x_m,
         cell_y_m=cell_y_m,
+        region_p=region_p,
     )
 
 

@@ -60,7 +60,7 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
         last = flight.maps[-1]
         cell_area = last.cell_x_m * last.cell_y_m
         for q in (0.5, 0.9):
-            cells = int(credible_mask(last.p, q).sum())
+            cells = int(credible_mask(last.credible_p, q).sum())
             noun = "cell" if cells == 1 else "cells"
             rows.append((f"{q:.0%} region", f"{cells} {noun}, {cells * cell_area:.2f} m²"))
     if flight.wind_u_mps.size and np.any(np.isfinite(flight.wind_u_mps)):

@@ -238,10 +238,16 @@ class PlannerConfig(_Model):
     approach_reading: float = Field(
         math.inf, gt=0.0, description="isa-lmls: a reading this high starts the upwind zigzag"
     )
-    approach_max_steadiness: float = Field(
+    swing_steadiness: float = Field(
         1.0, gt=0.0, le=1.0,
-        description="... only in a wind at most this steady (|mean wind| / mean speed; 1: any)",
+        description="a wind at most this steady (|mean wind| / mean speed) swings: zigzag, h",
     )  # fmt: skip
+    swing_heuristic_upwind_pull: float = Field(
+        0.0,
+        ge=0.0,
+        le=5.0,
+        description="in a swinging wind h comes from the credible-region map, with this lean",
+    )
     approach_half_m: float = Field(0.18, gt=0.0, description="zigzag half width across the wind")
     approach_pitch_m: float = Field(0.04, gt=0.0, description="zigzag: each leg this much upwind")
     approach_max_legs: int = Field(16, ge=1, le=1000, description="zigzag: at most this many legs")

@@ -13,8 +13,10 @@ Planners (``planner`` argument, default ``cfg.planner.name``):
 - ``isa-lmls``: the paper's method (Fig. 7): the deterministic survey P0 → P1, then ISA
   whose lost-gradient moves head for the LMLS heuristic h (eqs. 27–28). Our additions,
   each in its own module: in a swinging wind a high reading starts a zigzag up the
-  plume's axis (``planner.approach``); a very high one starts the passes over the
-  estimate (``planner.refine``), centred on the plume's upwind end (``planner.plume_end``).
+  plume's axis (``planner.approach``), and h comes from the map with the false-alarm
+  floor (``region_map``, the credible regions' map); a very high reading starts the passes
+  over the estimate (``planner.refine``), centred on the plume's upwind end
+  (``planner.plume_end``).
 
 Fig. 7 at every waypoint p_k (phase "seek"): [ψ_k] is the mean reading of the leg
 p_{k−1} → p_k, Δψ = ([ψ_k] − [ψ_{k−1}]) / ψ_max (eq. 6 on normalised readings), T_k =
@@ -342,11 +344,16 @@ class Seeker:
         )
         self._seek_steps += 1
         if self.planner == "isa-lmls":
-            h = np.array(self.lmap.most_probable())
+            # In a swinging wind the paper's map has zeroed the source's cell in most
+            # missions (docs/benchmarks/lmls.md, "Calibration"): h comes from the map with
+            # the false-alarm floor there, which keeps it, and leans upwind less.
+            swinging = self.wind_steadiness <= pc.swing_steadiness
+            h_map = self.region_map if swinging else self.lmap
+            lean = pc.swing_heuristic_upwind_pull if swinging else pc.heuristic_upwind_pull
+            h = np.array(h_map.most_probable())
             move = integrated_move(
-                ctx, h, pc.epsilon, pc.isa_pull, self._rng, self._leg_upwind, pc.upwind_pull,
-                pc.heuristic_upwind_pull,
-            )  # fmt: skip
+                ctx, h, pc.epsilon, pc.isa_pull, self._rng, self._leg_upwind, pc.upwind_pull, lean
+            )
             psi_norm = normalised_leg_mean(leg_mean, self._psi_max, pc.step_cap)
             step = move.direction * integrated_step_m(pc.gamma_m, psi_norm)
             step = step + deviation(pc.beta_m, self._rng)  # + β (eqs. 27–28)
@@ -364,7 +371,7 @@ class Seeker:
         if self._approach is None:
             if self._psi_max < pc.approach_reading or not np.any(self._wind_mean):
                 return None
-            if self.wind_steadiness > pc.approach_max_steadiness:
+            if self.wind_steadiness > pc.swing_steadiness:
                 return None  # a steady wind: ISA climbs the plume without the zigzag
             self._approach = UpwindZigzag(
                 self.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,

@@ -50,12 +50,22 @@ def test_the_shipped_regions_come_from_a_second_map_fed_the_same_updates() -> No
     np.testing.assert_allclose(record["p"], seeker.lmap.p)
 
 
-def test_the_calibrated_regions_do_not_change_the_mission() -> None:
-    for seed in (3, 4):
-        a = run_mission(QBALL, make_scenario(QBALL, "exp3", seed))
-        b = run_mission(PAPER_REGIONS, make_scenario(PAPER_REGIONS, "exp3", seed))
+def test_in_a_steady_wind_the_calibrated_map_changes_no_mission() -> None:
+    for seed in (3, 4):  # exp1: gusty, 10 deg std, steadiness ~0.98 > swing_steadiness
+        a = run_mission(QBALL, make_scenario(QBALL, "exp1", seed))
+        b = run_mission(PAPER_REGIONS, make_scenario(PAPER_REGIONS, "exp1", seed))
         assert a["estimate"] == b["estimate"] and a["waypoints"] == b["waypoints"]
         assert a["credible_90"]["cells"] > b["credible_90"]["cells"]
+
+
+def test_in_a_swinging_wind_the_heuristic_comes_from_the_calibrated_map() -> None:
+    # exp3 (45 deg std): with the paper's map in its place, h and so the missions differ.
+    paths = []
+    for cfg in (QBALL, PAPER_REGIONS):
+        paths.append(
+            [run_mission(cfg, make_scenario(cfg, "exp3", seed))["path_m"] for seed in (3, 4, 5)]
+        )
+    assert paths[0] != paths[1]
 
 
 def _flown_log(tmp_path: Path) -> tuple[Path, dict[str, Any]]:

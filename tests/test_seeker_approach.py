@@ -14,9 +14,9 @@ from companion.samples import Sample, Waypoint
 from companion.seeker import Seeker
 
 # The flights below blow a constant wind (steadiness 1); the qball config zigzags only in
-# a swinging one (approach_max_steadiness 0.9), tested at the end.
+# a swinging one (swing_steadiness 0.9), tested at the end.
 QBALL_AS_SHIPPED = load_config(default_config_path())
-QBALL = QBALL_AS_SHIPPED.with_overrides(planner={"approach_max_steadiness": 1.0})
+QBALL = QBALL_AS_SHIPPED.with_overrides(planner={"swing_steadiness": 1.0})
 PC = QBALL.planner
 N_SURVEY = len(PC.survey)
 STEPS = 5  # samples per leg, the last one at the waypoint
@@ -210,7 +210,7 @@ def test_the_wind_steadiness_is_one_in_a_steady_wind_and_lower_in_a_swinging_one
 @pytest.mark.parametrize(("swinging", "zigzag"), [(False, False), (True, True)])
 def test_the_shipped_config_zigzags_only_in_a_swinging_wind(swinging: bool, zigzag: bool) -> None:
     seeker = Seeker(QBALL_AS_SHIPPED, np.random.default_rng(3))
-    assert QBALL_AS_SHIPPED.planner.approach_max_steadiness < 1.0
+    assert QBALL_AS_SHIPPED.planner.swing_steadiness < 1.0
     flight = _Flight(seeker, _high_then(DETECTION))
     if swinging:  # the wind turns +-45 deg about (-0.03, -0.03) on every sample
         real_add = seeker.add_sample

@@ -23,7 +23,7 @@ least γ from the UAV and inside the geofence (2 H ≥ γ is required).
 
 The Seeker starts it only in a swinging wind: when the wind's steadiness, |mean wind| /
 mean wind speed over ``wind_tau_s`` (about exp(−σ²/2) for a direction std σ), is at most
-``approach_max_steadiness`` (1: in any wind). In a steady or gusty wind (10° std: 0.98)
+``swing_steadiness`` (1: in any wind). In a steady or gusty wind (10° std: 0.98)
 the plume's core holds still, ISA climbs it to a very high reading on its own, and the
 zigzag only costs waypoints (exp1, seeds 0–99: 98% without it, 93% with it).
 """

@@ -30,7 +30,7 @@ import numpy as np
 
 import sim.batch
 from companion.config import default_config_path, load_config
-from companion.estimator import LikelihoodMap
+from companion.estimator import LikelihoodMap, smallest_credible_region, tempered
 from companion.samples import Sample
 from companion.seeker import Seeker
 from sim.scenarios import make_scenario
@@ -65,11 +65,8 @@ class _ShadowSeeker(Seeker):
 
 def covers(log_p: np.ndarray, cell: tuple[int, int], kappa: float, mass: float) -> tuple[bool, int]:
     """(the cell is in the smallest region of ``mass`` of p^κ, that region's size in cells)."""
-    q = np.exp(kappa * (log_p - np.max(log_p)))
-    q /= q.sum()
-    order = np.sort(q.ravel())[::-1]
-    n = min(int(np.searchsorted(np.cumsum(order), mass)) + 1, int(order.size))
-    return bool(q[cell] >= order[n - 1]), n
+    region = smallest_credible_region(tempered(log_p, kappa), mass, (0.0, 0.0), (1.0, 1.0))
+    return bool(region.mask[cell]), region.cells
 
 
 def bench(args: argparse.Namespace) -> list[dict[str, Any]]:

@@ -74,14 +74,16 @@ def test_gas_and_wind_faults_and_the_arena_frame(
     # Arena x axis points east, (0, 0) at NED (2, -3): arena (1, 1) is NED (1, -2).
     cfg = cfg.with_overrides(arena={"x_axis_yaw_deg": 90.0, "origin_north_m": 2.0,
                                     "origin_east_m": -3.0})
-    opts = make_opts(cfg, speed_factor=K, faults=FaultSpec.parse("gas_nan=4:3"))
+    # The NaN fault starts at sim 10 s: the recorder starts once health_all_ok holds, which
+    # on a loaded machine can be several simulated seconds in (at 4 s it once was too late).
+    opts = make_opts(cfg, speed_factor=K, faults=FaultSpec.parse("gas_nan=10:3"))
 
     async def main() -> dict[str, Any]:
         async with sitl_env.running(cfg, opts, world=TimeWorld()) as sitl, \
                 sitl_env.client(sitl.client_url) as c:
             await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
             rec = sitl_env.Recorder(c, ["NAMED_VALUE_FLOAT", "WIND_COV"])
-            await asyncio.sleep(1.5)  # sim 0..7.5 s: clean, NaN at 4..7
+            await asyncio.sleep(3.0)  # 15 sim s more: clean, then NaN at sim 10..13 s
             phases = {}
             for fault in ("gas_stuck", "gas_dropout", "wind_missing"):
                 mark = len(rec.messages)
@@ -96,13 +98,14 @@ def test_gas_and_wind_faults_and_the_arena_frame(
     r = asyncio.run(main())
     gas = r["rec"].of("NAMED_VALUE_FLOAT")
     assert all(g["name"] == cfg.sensors.mavlink.gas_name for g in gas)
-    clean = [g for g in gas if g["time_boot_ms"] < 3500]
+    clean = [g for g in gas if g["time_boot_ms"] < 9500]
+    assert len(clean) >= 10, f"only {len(clean)} gas messages before the NaN fault"
     # the reading is the world at the vehicle's arena position (1, 1) at simulated time t
     for g in clean:
         assert g["value"] == pytest.approx(11.0 + g["time_boot_ms"] / 1000.0, abs=0.02)
     span_s = (clean[-1]["time_boot_ms"] - clean[0]["time_boot_ms"]) / 1000.0
     assert (len(clean) - 1) / span_s == pytest.approx(opts.gas_rate_hz, rel=0.2)  # per sim. s
-    nan_window = [g for g in gas if 4100 <= g["time_boot_ms"] < 6900]
+    nan_window = [g for g in gas if 10100 <= g["time_boot_ms"] < 12900]
     assert nan_window and all(g["value"] is None for g in nan_window)  # NaN -> JSON null
     stuck = [f["value"] for _, n, f in r["phases"]["gas_stuck"] if n == "NAMED_VALUE_FLOAT"]
     assert len(stuck) >= 3 and len(set(stuck)) == 1

@@ -99,8 +99,9 @@ class Seeker:
         pc = cfg.planner
         self.fence = Geofence.from_arena(cfg.arena.bounds, cfg.arena.geofence_margin_m, pc.gamma_m)
         self.lmap: LikelihoodMap = LikelihoodMap(cfg.estimator, cfg.arena.bounds)
-        # The credible regions come from a map with the reporting false-alarm probability
-        # (the planner's h keeps the paper's), tempered by credible_kappa (credible_region.py).
+        # The credible regions come from a map with the false-alarm floor credible_false_alarm,
+        # tempered by credible_kappa (credible_region.py); in a swinging wind h comes from it
+        # too, in a steady one from the paper's map (_seek_point).
         ec = cfg.estimator
         self.region_map: LikelihoodMap = (
             self.lmap

@@ -30,19 +30,28 @@ RECORD_TYPES = frozenset(
 )
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """numpy and float NaN/inf made JSON-safe (NaN and inf become null)."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, np.generic):
-        return _jsonable(value.item())
+        return jsonable(value.item())
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def json_line(record: dict[str, Any]) -> str:
+    """One record as strict JSON on one line (NaN and inf as null), as the log writes it.
+
+    ``fly --json``, ``demo --json`` and ``simulate --json`` print their summary with it, so
+    the last line on stdout is valid JSON whatever the summary holds (a battery never
+    reported is NaN)."""
+    return json.dumps(jsonable(record), separators=(",", ":"), allow_nan=False)
 
 
 class FlightLogWriter:
@@ -62,8 +71,7 @@ class FlightLogWriter:
             raise ValueError(f"unknown flight-log record type {record_type!r}")
         if self._fh is None:
             raise ValueError("flight log is closed")
-        record = {"t": _jsonable(float(t)), "type": record_type, **_jsonable(fields)}
-        self._fh.write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
+        self._fh.write(json_line({"t": float(t), "type": record_type, **fields}) + "\n")
         self._fh.flush()
         if record_type == "summary":
             self.summary_written = True

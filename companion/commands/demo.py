@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import logging
 import socket
 import sys
@@ -18,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import default_config_path, load_config
+from companion.flight_log import json_line
 
 HELP = "fly the paper's experiment 1 against the in-process SITL stand-in and report"
 
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         result = asyncio.run(fly_mission(flight_cfg, log_dir=log_dir, scenario_name=scenario.name))
     picture = None if args.no_report else render_picture(result.log_path)
     if args.json:
-        print(json.dumps(result.summary, allow_nan=False, default=float))
+        print(json_line(result.summary))
     else:
         print_summary(result.summary, result.log_path)
         if picture is not None:

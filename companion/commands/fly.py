@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import logging
 import sys
 from pathlib import Path
@@ -22,6 +21,7 @@ from typing import Any
 
 from companion.config import Config, default_config_path, load_config
 from companion.errors import ConfigError
+from companion.flight_log import json_line
 
 HELP = "fly a mission on a real or SITL vehicle through MAVSDK"
 
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         if notifier is not None:
             notifier.close()
     if args.json:
-        print(json.dumps(result.summary, allow_nan=False, default=float))
+        print(json_line(result.summary))
     else:
         print_summary(result.summary, result.log_path)
     sys.stdout.flush()

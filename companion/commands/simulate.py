@@ -12,13 +12,12 @@ usage or config.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
 from companion.config import default_config_path, load_config
 from companion.errors import ConfigError
-from companion.flight_log import FlightLogWriter
+from companion.flight_log import FlightLogWriter, json_line
 from companion.seeker import PLANNER_NAMES
 
 HELP = "fly one mission in the batch simulator (no MAVLink)"
@@ -75,16 +74,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         summary = run_mission(cfg, scenario, args.planner)
     if args.json:
-        print(json.dumps(summary, allow_nan=False, default=_plain))
+        print(json_line(summary))
     else:
         _print_summary(summary, args.log)
     sys.stdout.flush()
     ok = summary["status"] == "completed" and summary.get("success") is not False
     return 0 if ok else 1
-
-
-def _plain(value: Any) -> Any:
-    return float(value)
 
 
 def _fmt(value: Any, spec: str, unit: str = "") -> str:

@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from companion.errors import ConfigError, LogFormatError
+from companion.extras import missing_extra
 
 COMMANDS: dict[str, str] = {
     "demo": "fly the paper's experiment 1 against the in-process SITL stand-in and report",
@@ -56,8 +57,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Only the chosen command's module is imported to add its arguments.
     chosen = next((a for a in args_list if a in COMMANDS), None)
     if chosen is not None:
-        module = _load(chosen)
-        module.add_arguments(subparsers[chosen])  # type: ignore[attr-defined]
+        try:
+            module = _load(chosen)
+            module.add_arguments(subparsers[chosen])  # type: ignore[attr-defined]
+        except ImportError as exc:
+            return _missing(chosen, exc)
     args = parser.parse_args(args_list)
     if args.command is None:
         parser.print_help()
@@ -75,11 +79,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LogFormatError as exc:
         print(f"companion {args.command}: bad flight log: {exc}", file=sys.stderr)
         return 2
+    except ImportError as exc:
+        return _missing(args.command, exc)
     except BrokenPipeError:
         return 0  # output piped into e.g. `head`
     except KeyboardInterrupt:
         print(f"companion {args.command}: interrupted", file=sys.stderr)
         return 1
+
+
+def _missing(command: str, exc: ImportError) -> int:
+    """An optional dependency is missing: say which extra installs it (exit 2)."""
+    message = missing_extra(exc)
+    if message is None:
+        raise exc
+    print(f"companion {command}: {message}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from companion.config import default_config_path, load_config
+from companion.extras import missing_extra
 from companion.flight_log import json_line
 
 HELP = "fly the paper's experiment 1 against the in-process SITL stand-in and report"
@@ -96,6 +97,6 @@ def render_picture(log_path: Path) -> Path | None:
         out_png.write_bytes(png)
     except Exception as exc:  # the flight is done; a picture failure must not hide it
         log.warning("report picture failed: %s", exc)
-        print(f"report      skipped: {exc}", file=sys.stderr)
+        print(f"report      skipped: {missing_extra(exc) or exc}", file=sys.stderr)
         return None
     return out_png

@@ -46,6 +46,14 @@ class ArenaConfig(_Model):
     geofence_margin_m: float = Field(
         0.0, ge=0.0, description="waypoints are kept this far inside the arena edge"
     )
+    origin: Literal["config", "vehicle"] = Field(
+        "config",
+        description='"config": the arena sits at origin_north_m / origin_east_m; "vehicle": '
+        "placed at preflight so that its start is where the vehicle stands",
+    )
+    start_tolerance_m: float = Field(
+        0.3, gt=0.0, description="refuse to take off farther than this from the arena's start"
+    )
 
     @model_validator(mode="after")
     def _check_extent(self) -> ArenaConfig:
@@ -72,13 +80,27 @@ class VehicleConfig(_Model):
         "udpin://0.0.0.0:14540", description="MAVSDK URL: udpin://, udpout://, serial://dev:baud"
     )
     connect_timeout_s: float = Field(30.0, gt=0.0, description="wait this long for a heartbeat")
-    health_timeout_s: float = Field(30.0, gt=0.0, description="wait this long for health")
+    health_timeout_s: float = Field(
+        60.0, gt=0.0, description="wait this long for health (ArduCopter cold start: ~42 s)"
+    )
     max_speed_mps: float = Field(
         0.15, gt=0.0, le=20.0, description="horizontal speed along the leg (the carrot's pace)"
     )
     max_yaw_rate_degps: float = Field(15.0, gt=0.0, le=360.0, description="heading rate limit")
     takeoff: Literal["action", "offboard"] = Field(
-        "action", description="PX4 takeoff (action) or an offboard climb"
+        "action",
+        description="the autopilot's takeoff (NAV_TAKEOFF), then offboard; or an offboard"
+        " climb (PX4 only: ArduCopter never lifts off on one)",
+    )
+    height_source: Literal["relative_altitude", "distance_sensor"] = Field(
+        "relative_altitude",
+        description="height above take-off: the autopilot's relative altitude, or a downward"
+        " distance sensor where in range (relative altitude elsewhere)",
+    )
+    autopilot_speed_limit: bool = Field(
+        True,
+        description="set the autopilot's own horizontal speed limit (PX4 MPC_XY_VEL_MAX,"
+        " ArduCopter WPNAV_SPEED) to max_speed_mps for the mission, restored after",
     )
     acceptance_radius_m: float = Field(0.05, gt=0.0, description="a waypoint is reached within")
     waypoint_timeout_s: float = Field(60.0, gt=0.0, description="give up on a waypoint after")
@@ -343,6 +365,15 @@ class FailsafeConfig(_Model):
         return data
 
     geofence_tolerance_m: float = Field(0.3, ge=0.0, description="vehicle this far outside: act")
+    height_tolerance_m: float = Field(
+        0.25, gt=0.0, description="vertical fence: this far from arena.altitude_m: act"
+    )
+    position_accuracy_m: float | None = Field(
+        None,
+        gt=0.0,
+        description="refuse to fly when the autopilot's horizontal position accuracy is worse;"
+        " None: half geofence_tolerance_m, at most 1/20 of the arena's shorter side",
+    )
     outside_fence_hold_s: float = Field(5.0, ge=0.0, description="hold this long, then land")
     telemetry_loss_s: float = Field(
         3.0, gt=0.0, description="no position telemetry this long: link lost"

@@ -11,7 +11,7 @@ With psi the x axis heading, a point maps as
     east  = origin_east  + x sin(psi) + y cos(psi)
 
 and vectors (wind, velocity) rotate the same way without the origin shift. Height is not
-part of the arena frame: NED down = -altitude above the ground (the NED origin's height).
+part of the arena frame: it is above the take-off point (companion.vehicle.state).
 """
 
 from __future__ import annotations
@@ -47,3 +47,11 @@ def arena_to_ned(arena: ArenaConfig, x_m: float, y_m: float) -> tuple[float, flo
 def ned_to_arena(arena: ArenaConfig, north_m: float, east_m: float) -> tuple[float, float]:
     """Local NED (north_m, east_m) -> arena point (x_m, y_m)."""
     return ned_vector_to_arena(arena, north_m - arena.origin_north_m, east_m - arena.origin_east_m)
+
+
+def origin_placing_start_at(
+    arena: ArenaConfig, north_m: float, east_m: float
+) -> tuple[float, float]:
+    """The (origin_north_m, origin_east_m) that puts the arena's start at NED (north, east)."""
+    dn, de = arena_vector_to_ned(arena, arena.start_x_m, arena.start_y_m)
+    return north_m - dn, east_m - de

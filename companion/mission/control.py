@@ -19,8 +19,9 @@ class Control:
     mode_confirmed: bool = False  # the heartbeat has shown OFFBOARD since then
     engaged_wall_s: float = 0.0  # when OFFBOARD was (re)started
     watch_sensors: bool = False  # the survey has begun: a stale gas sensor pauses
+    watch_height: bool = False  # at mission height: the vertical fence holds it there
     sensor_grace_until_s: float = -math.inf  # mission time: sensors catch up after a gap
-    paused: set[str] = field(default_factory=set)  # "link", "pilot", "geofence", "sensor"
+    paused: set[str] = field(default_factory=set)  # "link", "pilot", "geofence", "height", "sensor"
 
     def engaged(self, wall_s: float) -> None:
         """OFFBOARD was just (re)started; its heartbeat may lag."""

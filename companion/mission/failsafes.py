@@ -97,6 +97,23 @@ class FailsafeFence:
         dy = max(self.y_min_m - y_m, 0.0, y_m - self.y_max_m)
         return math.hypot(dx, dy)
 
+    def inside_by_margin(self, x_m: float, y_m: float) -> bool:
+        """At least ``margin_m`` inside the arena (on its edge or inside when 0): where a
+        flight that left the fence may go on."""
+        m = self.margin_m
+        return (self.x_min_m + m <= x_m <= self.x_max_m - m) and (
+            self.y_min_m + m <= y_m <= self.y_max_m - m
+        )
+
+    def return_point(self, x_m: float, y_m: float) -> tuple[float, float]:
+        """Where a vehicle outside flies back to: deeper inside than the resume line
+        (``margin_m`` more, at least 5 cm, within the arena's half size), so it crosses it."""
+        depth = self.margin_m + max(self.margin_m, 0.05)
+        depth = min(depth, (self.x_max_m - self.x_min_m) / 2.0, (self.y_max_m - self.y_min_m) / 2.0)
+        x = min(max(x_m, self.x_min_m + depth), self.x_max_m - depth)
+        y = min(max(y_m, self.y_min_m + depth), self.y_max_m - depth)
+        return x, y
+
     def outside(self, x_m: float, y_m: float) -> bool:
         """Beyond the fence plus tolerance (a non-finite position counts as outside)."""
         if not (math.isfinite(x_m) and math.isfinite(y_m)):

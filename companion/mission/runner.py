@@ -38,6 +38,7 @@ from companion.mission.commanding import StopRequests, with_retries
 from companion.mission.control import Control
 from companion.mission.loop_lag import LoopLagMonitor
 from companion.mission.phases import EndAction, Ending, EndMission, Phase, Status
+from companion.mission.preflight import Preflight
 from companion.mission.sampling import Sampler
 from companion.mission.supervisor import FailsafeSupervisor
 from companion.samples import Waypoint
@@ -52,6 +53,8 @@ log = logging.getLogger(__name__)
 T = TypeVar("T")
 
 SensorFactory = Callable[[object], tuple[GasSensor, WindSensor]]
+
+ARM_SHOW_S = 3.0  # wall: the armed state shows in a heartbeat (1 Hz) within this
 
 
 class Notifier(Protocol):
@@ -94,6 +97,7 @@ class MissionRunner:
             cfg, vehicle, clock, self.control, self._failsafe, self._engage_offboard
         )
         self.stops = StopRequests()
+        self.preflight = Preflight(cfg, vehicle, self._event)
         self.phase = Phase.CONNECT
         self.failsafes: list[str] = []
         self.sampler: Sampler | None = None
@@ -228,6 +232,7 @@ class MissionRunner:
         await self._race(self.vehicle.wait_healthy(timeout_s))
         await self._race(self._wait_for_clock(timeout_s))
         await self._race(self._refuse_a_vehicle_in_use(timeout_s))
+        await self._race(self.preflight.check())
         self.gas, self.wind = self._sensor_factory(self.vehicle.system)
         await self._race(self.gas.start())
         await self._race(self.wind.start())
@@ -309,12 +314,25 @@ class MissionRunner:
         self._event("airborne", height_m=self.state.height_m)
 
     async def _wait_height(self, height_m: float) -> None:
+        """Until the height above take-off is reached AND the autopilot's landed state says
+        it flies; ends at once if the vehicle disarms (a take-off that never lifted off)."""
         tolerance_m = self.cfg.vehicle.altitude_tolerance_m
         deadline_s = self._t() + self.cfg.vehicle.waypoint_timeout_s
-        while not self.state.height_m >= height_m - tolerance_m:
+        armed_seen = False
+        arm_wall_s = time.monotonic()
+        s = self.state
+        while not (s.height_m >= height_m - tolerance_m and s.off_the_ground):
             await self._step()
+            armed_seen = armed_seen or s.armed
+            if not s.armed and (armed_seen or time.monotonic() - arm_wall_s > ARM_SHOW_S):
+                self.control.airborne = False
+                self._failsafe(
+                    "takeoff", "disarmed", height_m=s.height_m, landed_state=s.landed_state
+                )
+                log.warning("the vehicle disarmed during the take-off (it never lifted off)")
+                raise EndMission(Ending(Status.ABORTED, "disarmed_in_takeoff", EndAction.NONE))
             if self._t() > deadline_s:
-                self._event("takeoff_timeout", height_m=self.state.height_m)
+                self._event("takeoff_timeout", height_m=s.height_m, landed_state=s.landed_state)
                 raise EndMission(Ending(Status.ABORTED, "takeoff_timeout", EndAction.LAND))
 
     def _here(self) -> tuple[float, float]:
@@ -343,6 +361,7 @@ class MissionRunner:
         self._set_phase(Phase.SURVEY)
         self._survey_start_s = self._t()
         self.control.watch_sensors = True
+        self.control.watch_height = True
         self.supervisor.sensor_watch.reset()
         vc = self.cfg.vehicle
         c = self.control
@@ -472,6 +491,7 @@ class MissionRunner:
         elif ending.action is EndAction.DISARM and self.state.armed:
             with contextlib.suppress(VehicleError):
                 await self.vehicle.disarm()
+        await self.preflight.after(on_ground=not self.control.airborne)
         self.ending = ending
         return ending
 

@@ -13,8 +13,12 @@ while a pilot flies, nothing is commanded.
   a mode change right after a short link gap is PX4's setpoint-loss fallback and is
   flown through; with ``resume_after_pilot`` go on once the pilot hands back (HOLD);
 - battery at or below the reserve → finish and land;
-- geofence: more than ``geofence_tolerance_m`` outside → fly back inside; still outside
-  after ``outside_fence_hold_s`` → land;
+- geofence: more than ``geofence_tolerance_m`` outside → fly back inside; go on only once
+  back inside by ``arena.geofence_margin_m``; still outside after ``outside_fence_hold_s``
+  → land;
+- vertical fence: the height above take-off more than ``height_tolerance_m`` from
+  ``arena.altitude_m`` → hold (the setpoint is at mission height); back within → go on;
+  out for ``outside_fence_hold_s`` → land;
 - gas sensor stale or NaN → hold; fresh again → go on; stale for ``sensor_timeout_s`` →
   finish and land.
 """
@@ -63,6 +67,8 @@ class FailsafeSupervisor:
         self.link_watch = Watch("link", fs.telemetry_resume_timeout_s)
         self.sensor_watch = Watch("sensor", fs.sensor_timeout_s)
         self.fence_watch = Watch("geofence", fs.outside_fence_hold_s)
+        self.height_watch = Watch("height", fs.outside_fence_hold_s)
+        self._returning = False  # back within the tolerance, not yet inside by the margin
         self.gas: GasSensor | None = None  # set once the sensors run
         self._last_gap_wall_s = -math.inf  # last time telemetry paused for > LINK_GAP_S
         self._pilot_since_wall_s = 0.0
@@ -77,6 +83,7 @@ class FailsafeSupervisor:
             return  # hands off while the pilot flies
         self._battery()
         await self._geofence(now)
+        await self._height(now)
         self._sensor(now)
 
     async def _link(self, wall: float, now: float) -> bool:
@@ -156,7 +163,8 @@ class FailsafeSupervisor:
         edge = self.fence_watch.update(self.fence.outside(s.x_m, s.y_m), now)
         if edge is Edge.ENTERED:
             c.paused.add("geofence")
-            x, y = self.fence.clamp(s.x_m, s.y_m)
+            self._returning = False
+            x, y = self.fence.return_point(s.x_m, s.y_m)
             self.report(
                 "geofence",
                 "return_inside",
@@ -170,11 +178,35 @@ class FailsafeSupervisor:
             if c.offboard_engaged:
                 await self.vehicle.set_setpoint(x, y, self.cfg.arena.altitude_m)
         elif edge is Edge.CLEARED:
-            c.paused.discard("geofence")
-            self.report("geofence", "resume", x=s.x_m, y=s.y_m)
+            self._returning = True  # within the tolerance again: on the way back in
         elif edge is Edge.EXPIRED:
             self.report("geofence", "land", x=s.x_m, y=s.y_m)
             raise EndMission(Ending(Status.ABORTED, "geofence", EndAction.LAND))
+        if self._returning and self.fence.inside_by_margin(s.x_m, s.y_m):
+            self._returning = False
+            c.paused.discard("geofence")
+            self.report("geofence", "resume", x=s.x_m, y=s.y_m)
+
+    async def _height(self, now: float) -> None:
+        s = self.vehicle.state
+        c = self.control
+        if not (c.airborne and c.watch_height):
+            return
+        target = self.cfg.arena.altitude_m
+        tolerance = self.cfg.failsafe.height_tolerance_m
+        off = not abs(s.height_m - target) <= tolerance  # NaN counts as off
+        edge = self.height_watch.update(off, now)
+        if edge is Edge.ENTERED:
+            c.paused.add("height")
+            self.report("height", "return_to_height", height_m=s.height_m, target_m=target)
+            if c.offboard_engaged:
+                await self.vehicle.set_setpoint(*c.carrot, target)
+        elif edge is Edge.CLEARED:
+            c.paused.discard("height")
+            self.report("height", "resume", height_m=s.height_m)
+        elif edge is Edge.EXPIRED:
+            self.report("height", "land", height_m=s.height_m, target_m=target)
+            raise EndMission(Ending(Status.ABORTED, "height_fence", EndAction.LAND))
 
     def _sensor(self, now: float) -> None:
         c = self.control

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from companion.config import ArenaConfig
 from companion.vehicle.state import VehicleState
 
 
@@ -48,3 +49,11 @@ class Vehicle(Protocol):
     async def start_offboard(self, x_m: float, y_m: float, height_m: float) -> None: ...
 
     async def stop_offboard(self) -> None: ...
+
+    def place_arena(self, arena: ArenaConfig) -> None: ...
+
+    async def limit_speed(self, speed_mps: float) -> str: ...
+
+    async def restore_params(self) -> list[str]: ...
+
+    async def ready_to_arm_again(self) -> str | None: ...

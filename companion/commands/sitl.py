@@ -48,6 +48,52 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--gcs-port", type=int, default=None, help="ground-station port (14550), 0 = off"
     )
+    flavour = parser.add_argument_group(
+        "flavour", "which autopilot the stand-in plays, and the real ones' habits"
+    )
+    flavour.add_argument(
+        "--autopilot",
+        choices=("px4", "ardupilot"),
+        default=None,
+        help="px4 (PX4 SIH-like, default) or ardupilot (ArduCopter 4.6-like)",
+    )
+    flavour.add_argument(
+        "--sticky-offboard",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="PX4: back in OFFBOARD after a landing from it, not armable until HOLD (default on)",
+    )
+    flavour.add_argument(
+        "--height-bias-m", type=float, default=None, help="PX4: local NED z on the ground at boot"
+    )
+    flavour.add_argument(
+        "--gps-error-m",
+        type=float,
+        default=None,
+        help="GPS-grade position error, std per horizontal axis (real SIH: 0.3-0.8 m errors)",
+    )
+    flavour.add_argument(
+        "--xy-speed-max-mps",
+        type=float,
+        default=None,
+        help="MPC_XY_VEL_MAX / WPNAV_SPEED at boot (real: 12 / 10 m/s; default the vehicle's)",
+    )
+    flavour.add_argument(
+        "--cold-start-s",
+        type=float,
+        default=None,
+        help="simulated s until a position estimate (real ArduCopter SITL: about 42)",
+    )
+    flavour.add_argument(
+        "--stream-rate",
+        action="append",
+        default=None,
+        metavar="GROUP=HZ",
+        help="ArduPilot SR0_<GROUP> at boot, e.g. POSITION=10 (repeat; default all 0)",
+    )
+    flavour.add_argument(
+        "--disarm-delay-s", type=int, default=None, help="ArduPilot DISARM_DELAY (10)"
+    )
     parser.add_argument(
         "--status-interval-s",
         type=float,
@@ -63,7 +109,20 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     scenario = make_scenario(cfg, args.scenario, args.seed)
     overrides: dict[str, object] = {}
-    for name in ("host", "port", "client_port", "speed_factor", "seed"):
+    for name in (
+        "host",
+        "port",
+        "client_port",
+        "speed_factor",
+        "seed",
+        "autopilot",
+        "sticky_offboard",
+        "height_bias_m",
+        "gps_error_m",
+        "xy_speed_max_mps",
+        "cold_start_s",
+        "disarm_delay_s",
+    ):
         value = getattr(args, name)
         if value is not None:
             overrides[name] = value
@@ -73,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
         opts = SitlOptions.from_config(cfg)
         if args.faults is not None:
             overrides["faults"] = FaultSpec.parse(args.faults)
+        if args.stream_rate:
+            overrides["stream_rates_hz"] = _stream_rates(args.stream_rate)
         opts = replace(opts, **overrides)  # type: ignore[arg-type]  # checked in __post_init__
     except ValueError as exc:
         raise ConfigError(f"companion sitl: {exc}") from exc
@@ -81,6 +142,20 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"companion sitl: cannot open the link: {exc}", file=sys.stderr)
         return 1
+
+
+def _stream_rates(items: list[str]) -> dict[str, float]:
+    """["POSITION=10", ...] -> {"POSITION": 10.0}; a bad item raises ValueError naming it."""
+    out: dict[str, float] = {}
+    for item in items:
+        group, sep, hz = item.partition("=")
+        try:
+            out[group.strip().upper()] = float(hz)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise ValueError(f"--stream-rate {item!r}: expected GROUP=HZ, e.g. POSITION=10")
+    return out
 
 
 async def _serve(
@@ -100,7 +175,7 @@ async def _serve(
         print(
             f"sitl: up; connect MAVSDK with {sitl.client_url} "
             f"(or udpout://{o.host}:{sitl.local_port}){gcs}; "
-            f"scenario {scenario.name}, speed x{o.speed_factor:g}, "
+            f"autopilot {o.autopilot}, scenario {scenario.name}, speed x{o.speed_factor:g}, "
             f"faults: {str(o.faults) or 'none'}",
             flush=True,
         )

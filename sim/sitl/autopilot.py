@@ -1,5 +1,6 @@
-"""``SitlAutopilot``: the PX4-like stand-in, tying link, protocol, commander, dynamics,
-battery, telemetry, world feed and faults together on one asyncio loop.
+"""``SitlAutopilot``: the stand-in autopilot (PX4-like, or ArduCopter-like with
+``autopilot="ardupilot"``), tying link, protocol, commander, dynamics, battery, telemetry,
+world feed and faults together on one asyncio loop.
 
 Which clock runs what:
 
@@ -30,6 +31,7 @@ from pymavlink.dialects.v20 import development as mavlink
 from companion.config import Config
 from companion.frames import arena_to_ned, ned_to_arena
 from sim.scenarios import Scenario
+from sim.sitl.arducopter import ArduCommander
 from sim.sitl.battery import Battery
 from sim.sitl.clock import SimClock
 from sim.sitl.commander import Commander
@@ -37,11 +39,17 @@ from sim.sitl.dynamics import DynamicsParams, QballDynamics
 from sim.sitl.faults import FaultState, Glitch, Window
 from sim.sitl.geo import GeoOrigin
 from sim.sitl.link import Address, UdpLink
-from sim.sitl.modes import Px4Mode
 from sim.sitl.options import SitlOptions
-from sim.sitl.params import ParamTable, px4_params
+from sim.sitl.params import ParamTable, ardupilot_params, px4_params
 from sim.sitl.protocol import MessageHandler
-from sim.sitl.telemetry import DEFAULT_RATES_HZ, MSG_NAMES, SensorSetup, TelemetryBuilder
+from sim.sitl.streams import ArduStreams
+from sim.sitl.telemetry import (
+    DEFAULT_RATES_HZ,
+    MSG_NAMES,
+    ArduTelemetryBuilder,
+    SensorSetup,
+    TelemetryBuilder,
+)
 from sim.sitl.world_feed import WorldFeed, WorldModel
 from sim.uav import headwind_share
 
@@ -75,6 +83,8 @@ class VehicleState:
     battery_remaining: float
     battery_v: float
     gas_reading: float
+    autopilot: str = "px4"
+    nan_setpoints: int = 0  # position setpoints with NaN (real ArduPilot SITL crashes on one)
 
 
 class SitlAutopilot:
@@ -102,6 +112,8 @@ class SitlAutopilot:
         self._peers_seen: set[tuple[int, int, int]] = set()
         self._stream_errors = 0
         self.statustexts: list[tuple[float, int, str]] = []
+        self._ardu_streams: dict[int, ArduStreams] = {}
+        self._params_version = 0
         # Built by _setup() in start():
         self.clock: SimClock
         self.faults: FaultState
@@ -109,7 +121,7 @@ class SitlAutopilot:
         self.dyn: QballDynamics
         self.battery: Battery
         self.origin: GeoOrigin
-        self.commander: Commander
+        self.commander: Commander | ArduCommander
         self.telemetry: TelemetryBuilder
         self.feed: WorldFeed
         self.airframe_xy_speed_mps: float
@@ -131,6 +143,10 @@ class SitlAutopilot:
     @property
     def sim_time_s(self) -> float:
         return self.clock.sim_s() if self._started else 0.0
+
+    @property
+    def ardupilot(self) -> bool:
+        return self.opts.autopilot == "ardupilot"
 
     @property
     def scenario(self) -> Scenario | None:
@@ -184,8 +200,11 @@ class SitlAutopilot:
                 self._links.append(gcs)
             except OSError as exc:
                 log.warning("sitl: ground-station link not opened: %s", exc)
-        for link in self._links:
-            self._streams[id(link)] = self._default_streams()
+        for channel, link in enumerate(self._links):
+            if self.ardupilot:
+                self._ardu_streams[id(link)] = ArduStreams(channel)
+            self._streams[id(link)] = self._default_streams(link)
+        self._params_version = self.params.version
         self._started = True
         self._sim_last_s = self.clock.sim_s()
         self._last_key = self._state_key()
@@ -246,6 +265,8 @@ class SitlAutopilot:
             battery_remaining=self.battery.charge,
             battery_v=self.battery.voltage_v,
             gas_reading=self.feed.last_true_reading,
+            autopilot=self.opts.autopilot,
+            nan_setpoints=c.nan_setpoints,
         )
 
     def inject(self, fault: str, **kw: Any) -> None:
@@ -255,7 +276,8 @@ class SitlAutopilot:
         ``battery_low``, ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` (n, default 1),
         ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` (duration_s, default
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
-        default "POSCTL"), ``clear`` (end every live fault).
+        default "POSCTL"; ArduPilot: a CopterMode name, default "LOITER"), ``clear`` (end
+        every live fault).
         """
         try:
             self._inject(fault, kw)
@@ -285,7 +307,12 @@ class SitlAutopilot:
         elif fault == "glitch":
             self.dyn.glitch(float(kw.get("north_m", 0.0)), float(kw.get("east_m", 0.0)))
         elif fault == "pilot_takeover":
-            self.commander.pilot_takeover(Px4Mode[str(kw.get("mode", "POSCTL"))])
+            default = "LOITER" if self.ardupilot else "POSCTL"
+            c = self.commander
+            if isinstance(c, ArduCommander):
+                c.pilot_takeover(c.mode_by_name(str(kw.get("mode", default))))
+            else:
+                c.pilot_takeover(c.mode_by_name(str(kw.get("mode", default))))
         elif fault == "clear":
             self.faults.clear()
             self.battery.drain_factor = 1.0
@@ -296,6 +323,9 @@ class SitlAutopilot:
     def now(self) -> tuple[float, float]:
         return self.clock.sim_s(), self.clock.wall_s()
 
+    def announce(self, severity: int, text: str) -> None:
+        self._announce(severity, text)
+
     def reply(self, link: UdpLink, msg: Any) -> None:
         link.send(msg)
 
@@ -303,11 +333,21 @@ class SitlAutopilot:
         for link in self._links:
             link.send(msg)
 
-    def send_message_now(self, link: UdpLink, name: str) -> bool:
+    def send_message_now(self, link: UdpLink, name: str) -> bool | None:
+        """Send a message now: True sent, False unknown here, None not available yet."""
         if not self.telemetry.can_build(name):
             return False
-        link.send(self.telemetry.build(name))
+        msg = self.telemetry.build(name)
+        if msg is None:
+            return None
+        link.send(msg)
         return True
+
+    def request_data_stream(self, link: UdpLink, stream_id: int, rate_hz: int, start: bool) -> None:
+        """REQUEST_DATA_STREAM (ArduPilot only; PX4 ignores it)."""
+        plan = self._ardu_streams.get(id(link))
+        if plan is not None and plan.request_data_stream(self.params, stream_id, rate_hz, start):
+            self._refresh_streams()
 
     def set_message_interval(self, link: UdpLink, msg_id: int, interval_us: float) -> bool:
         name = MSG_NAMES.get(msg_id)
@@ -316,6 +356,11 @@ class SitlAutopilot:
         streams = self._streams.get(id(link))
         if streams is None:
             return False
+        plan = self._ardu_streams.get(id(link))
+        if plan is not None:
+            plan.set_interval(name, interval_us)
+            self._streams[id(link)] = self._default_streams(link)
+            return True
         if interval_us < 0:
             streams.pop(name, None)
         else:
@@ -339,7 +384,7 @@ class SitlAutopilot:
         assert param is not None
         return mavlink.MAVLink_param_value_message(
             name.encode(),
-            ParamTable.wire_value(param),
+            self.params.wire_value(param),
             param.param_type,
             len(self.params),
             self.params.index_of(name),
@@ -384,21 +429,31 @@ class SitlAutopilot:
         dyn_rng, self._link_rng, tel_rng = root.spawn(3)
         self.clock = SimClock(o.speed_factor)
         self.faults = FaultState.from_spec(o.faults)
-        self.airframe_xy_speed_mps = cfg.vehicle.max_speed_mps
+        xy_speed = o.xy_speed_max_mps or cfg.vehicle.max_speed_mps
+        self.airframe_xy_speed_mps = max(xy_speed, cfg.vehicle.max_speed_mps)
         z_speed = o.vertical_speed_mps or cfg.vehicle.max_speed_mps
-        self.params = px4_params(
-            takeoff_alt_m=cfg.arena.altitude_m,
-            xy_speed_mps=cfg.vehicle.max_speed_mps,
-            z_speed_mps=z_speed,
-            yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
-            offboard_loss_s=1.0,
-            disarm_land_s=o.disarm_land_s,
-            disarm_preflight_s=o.disarm_preflight_s,
-            battery_low=o.battery_low_fraction,
-            battery_critical=o.battery_critical_fraction,
-        )
+        if self.ardupilot:
+            self.params = ardupilot_params(
+                xy_speed_mps=xy_speed,
+                z_speed_mps=z_speed,
+                yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
+                disarm_delay_s=o.disarm_delay_s,
+                stream_rates_hz=o.stream_rates_hz,
+            )
+        else:
+            self.params = px4_params(
+                takeoff_alt_m=cfg.arena.altitude_m,
+                xy_speed_mps=xy_speed,
+                z_speed_mps=z_speed,
+                yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
+                offboard_loss_s=1.0,
+                disarm_land_s=o.disarm_land_s,
+                disarm_preflight_s=o.disarm_preflight_s,
+                battery_low=o.battery_low_fraction,
+                battery_critical=o.battery_critical_fraction,
+            )
         north, east = arena_to_ned(cfg.arena, *self._start_xy())
-        home = (north, east, 0.0)
+        home = (north, east, o.height_bias_m)  # the local z the estimator reports on the ground
         self.dyn = QballDynamics(
             DynamicsParams(
                 o.response_time_s,
@@ -406,11 +461,15 @@ class SitlAutopilot:
                 o.position_noise_m,
                 o.tracking_jitter_mps,
                 o.jitter_tau_s,
+                o.gps_error_m,
+                o.gps_error_tau_s,
             ),
             dyn_rng,
-            home,
+            (north, east, 0.0),
             yaw_rad=math.radians(cfg.arena.x_axis_yaw_deg),
         )
+        self.dyn.estimate_offset[2] = o.height_bias_m  # boot-to-boot height bias
+        self.dyn.estimate = self.dyn.position + self.dyn.slow_error
         self.battery = Battery(
             cfg.battery.e_motor_per_s,
             cfg.battery.e_platform_per_s,
@@ -419,37 +478,81 @@ class SitlAutopilot:
             drain_factor=self.faults.drain,
         )
         self.origin = GeoOrigin(o.home_lat_deg, o.home_lon_deg, o.home_alt_m)
-        self.commander = Commander(
-            self.params,
-            self.dyn,
-            self.battery,
-            self.faults,
-            home,
-            self._announce,
-            failsafe_sink_mps=o.failsafe_sink_mps,
-            offboard_loss_min_wall_s=o.offboard_loss_min_wall_s,
-        )
-        self.telemetry = TelemetryBuilder(
-            self.commander,
-            self.dyn,
-            self.battery,
-            self.clock,
-            self.origin,
-            SensorSetup(o.positioning, o.global_origin),
-            tel_rng,
-        )
         assert self._world is not None
         self.feed = WorldFeed(self._world, cfg.arena, cfg.sensors.mavlink, self.faults)
+        sensors = SensorSetup(o.positioning, o.global_origin, o.gps_error_m)
+        if self.ardupilot:
+            self.commander = ArduCommander(
+                self.params,
+                self.dyn,
+                self.battery,
+                self.faults,
+                home,
+                self._announce,
+                battery_low=o.battery_low_fraction,
+                battery_critical=o.battery_critical_fraction,
+            )
+            self.telemetry = ArduTelemetryBuilder(
+                self.commander,
+                self.dyn,
+                self.battery,
+                self.clock,
+                self.origin,
+                sensors,
+                tel_rng,
+                wind=self._wind_now,
+            )
+        else:
+            self.commander = Commander(
+                self.params,
+                self.dyn,
+                self.battery,
+                self.faults,
+                home,
+                self._announce,
+                failsafe_sink_mps=o.failsafe_sink_mps,
+                offboard_loss_min_wall_s=o.offboard_loss_min_wall_s,
+                sticky_offboard=o.sticky_offboard,
+            )
+            self.telemetry = TelemetryBuilder(
+                self.commander, self.dyn, self.battery, self.clock, self.origin, sensors, tel_rng
+            )
+        self.commander.ready_at_s = o.cold_start_s
+
+    def _wind_now(self) -> tuple[float, float] | None:
+        """The world's wind at the vehicle (last sample), None while the wind is missing."""
+        if self.faults.active(self.faults.wind_missing, self.clock.sim_s()):
+            return None
+        return self.feed.last_wind_ned
 
     def _rate_scale(self, name: str) -> float:
         return 1.0 if name == "HEARTBEAT" else self.opts.telemetry_rate_scale
 
-    def _default_streams(self) -> dict[str, list[float]]:
+    def _default_streams(self, link: UdpLink) -> dict[str, list[float]]:
+        """PX4: its Onboard-link rates. ArduPilot: what SRn_* and the overrides ask for
+        (keeping the due times of messages that were already streaming)."""
         now = self.clock.wall_s()
-        return {
-            name: [1.0 / (hz * self._rate_scale(name)), now]
-            for name, hz in DEFAULT_RATES_HZ.items()
-        }
+        plan = self._ardu_streams.get(id(link))
+        if plan is None:
+            return {
+                name: [1.0 / (hz * self._rate_scale(name)), now]
+                for name, hz in DEFAULT_RATES_HZ.items()
+            }
+        old = self._streams.get(id(link), {})
+        out = {}
+        for name, interval in plan.intervals(self.params).items():
+            if not self.telemetry.can_build(name):
+                continue
+            due = old[name][1] if name in old else now
+            out[name] = [interval, min(due, now + interval)]
+        return out
+
+    def _refresh_streams(self) -> None:
+        """Re-plan the ArduPilot streams after an SRn_* change."""
+        self._params_version = self.params.version
+        for link in self._links:
+            if id(link) in self._ardu_streams:
+                self._streams[id(link)] = self._default_streams(link)
 
     def _on_message_factory(self, handler: MessageHandler) -> Any:
         def on_message(msg: Any, link: UdpLink, addr: Address) -> None:
@@ -492,13 +595,17 @@ class SitlAutopilot:
         self, heartbeat: bool = True, landed: bool = True, status: bool = False
     ) -> None:
         """What changed, now: HEARTBEAT (arming, mode, failsafe), EXTENDED_SYS_STATE (landed
-        state), SYS_STATUS (failsafe: the PREARM health bit)."""
+        state), SYS_STATUS (failsafe: the PREARM health bit). ArduPilot sends the last two
+        only on links that stream them."""
         if heartbeat:
             self.broadcast(self.telemetry.build("HEARTBEAT"))
-        if landed:
-            self.broadcast(self.telemetry.build("EXTENDED_SYS_STATE"))
-        if status:
-            self.broadcast(self.telemetry.build("SYS_STATUS"))
+        for name, wanted in (("EXTENDED_SYS_STATE", landed), ("SYS_STATUS", status)):
+            if not wanted:
+                continue
+            msg = self.telemetry.build(name)
+            for link in self._links:
+                if id(link) not in self._ardu_streams or name in self._streams.get(id(link), {}):
+                    link.send(msg)
 
     # ---------------------------------------------------------------- loops
     async def _run(self) -> None:
@@ -511,6 +618,8 @@ class SitlAutopilot:
             try:
                 self._advance()
                 self.publish_state_change()
+                if self.params.version != self._params_version:
+                    self._refresh_streams()
                 next_wall = self._send_due_streams()
             except Exception:  # never let one bad tick stop the autopilot
                 log.exception("sitl: vehicle tick failed")
@@ -563,10 +672,11 @@ class SitlAutopilot:
                 interval, due = entry
                 if due <= now:
                     try:
-                        msg = built.get(name)
-                        if msg is None:
-                            msg = built[name] = self.telemetry.build(name)
-                        link.send(msg)
+                        if name not in built:
+                            built[name] = self.telemetry.build(name)
+                        msg = built[name]
+                        if msg is not None:  # None: nothing to send yet (cold start)
+                            link.send(msg)
                     except Exception:  # one bad message must not stop the others
                         self._stream_errors += 1
                         if self._stream_errors in (1, 10, 100) or self._stream_errors % 1000 == 0:
@@ -602,7 +712,7 @@ class SitlAutopilot:
                     )
                     alt = self.origin.alt_m - float(self.dyn.position[2])
                     msg = self.feed.wind_message(wind, alt, t)
-                    if msg is not None:
+                    if msg is not None and not self.ardupilot:  # ArduPilot: WIND in EXTRA3
                         self.broadcast(msg)
                     next_wind = max(next_wind + wind_period, t)
             except Exception:  # a world bug: keep flying, say it (rarely)

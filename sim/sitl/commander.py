@@ -20,7 +20,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 from pymavlink.dialects.v20.development import (  # the values, from the dialect
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     MAV_RESULT_ACCEPTED,
+    MAV_RESULT_DENIED,
     MAV_RESULT_TEMPORARILY_REJECTED,
     MAV_SEVERITY_CRITICAL,
     MAV_SEVERITY_INFO,
@@ -62,8 +64,83 @@ class Setpoint:
 Announce = Callable[[int, str], None]
 
 
-class Commander:
-    """The vehicle's arming state and mode, driven by requests and by ``update``."""
+class CommanderCore:
+    """What every flavour's commander shares: arming state, the land detector, the battery
+    warnings and the estimate it holds at; the flavour adds its modes and rules."""
+
+    def __init__(
+        self,
+        params: ParamTable,
+        dynamics: QballDynamics,
+        battery: Battery,
+        faults: FaultState,
+        home_ned: tuple[float, float, float],
+        announce: Announce,
+    ) -> None:
+        self.params = params
+        self.dyn = dynamics
+        self.battery = battery
+        self.faults = faults
+        self.home_ned = home_ned
+        self._announce = announce
+        self.armed = False
+        self.failsafe = False
+        self.airborne = False
+        self.ever_airborne = False
+        self.armed_at_s = 0.0
+        self.landed_at_s: float | None = None
+        self.last_setpoint: Setpoint | None = None
+        self.nan_setpoints = 0  # position setpoints with NaN in a used field (see protocol)
+        self._hold: tuple[float, float, float] = self._estimate()
+        self._battery_warned = 0  # 0 none, 1 low, 2 critical
+        self._low_fraction = 0.15
+        self._critical_fraction = 0.07
+        self.ready_at_s = 0.0  # cold start: no position estimate (not armable) before this
+
+    def estimator_ready(self, now_s: float) -> bool:
+        """The estimator has a position (after the cold start)."""
+        return now_s >= self.ready_at_s
+
+    def battery_thresholds(self) -> tuple[float, float]:
+        """(low, critical) charge fractions."""
+        return self._low_fraction, self._critical_fraction
+
+    def _battery_warnings(self) -> None:
+        charge = self.battery.charge
+        low, critical = self.battery_thresholds()
+        if self._battery_warned < 2 and charge <= critical:
+            self._battery_warned = 2
+            self._announce(MAV_SEVERITY_CRITICAL, "Critical battery level! Landing advised")
+        elif self._battery_warned < 1 and charge <= low:
+            self._battery_warned = 1
+            self._announce(MAV_SEVERITY_WARNING, "Low battery level! Return advised")
+
+    def force_low_battery(self) -> None:
+        """The low-battery fault: the charge drops just under the low threshold."""
+        self.battery.charge = min(self.battery.charge, self.battery_thresholds()[0] - 1e-3)
+
+    def _update_airborne(self, now_s: float) -> None:
+        if not self.airborne and self.dyn.altitude_m > AIRBORNE_ALTITUDE_M:
+            self.airborne = True
+            self.ever_airborne = True
+            self.landed_at_s = None
+        elif self.airborne and self.dyn.on_ground and self.dyn.velocity[2] >= -0.01:
+            self.airborne = False
+            self.landed_at_s = now_s
+            self._announce(MAV_SEVERITY_INFO, "Landing detected")
+
+    def _estimate(self) -> tuple[float, float, float]:
+        n, e, d = (float(v) for v in self.dyn.estimate)
+        return n, e, d
+
+
+class Commander(CommanderCore):
+    """PX4: the vehicle's arming state and mode, driven by requests and by ``update``.
+
+    ``sticky_offboard``: on disarm PX4 returns to the last mode the user chose that does not
+    prevent arming (UserModeIntention's nav_state_after_disarming), so after landing from
+    OFFBOARD it is in OFFBOARD again, and not armable without an offboard signal.
+    """
 
     def __init__(
         self,
@@ -76,28 +153,20 @@ class Commander:
         *,
         failsafe_sink_mps: float = 0.0,
         offboard_loss_min_wall_s: float = 0.3,
+        sticky_offboard: bool = False,
     ) -> None:
-        self.params = params
-        self.dyn = dynamics
-        self.battery = battery
-        self.faults = faults
-        self.home_ned = home_ned
-        self._announce = announce
+        super().__init__(params, dynamics, battery, faults, home_ned, announce)
         self._sink_mps = failsafe_sink_mps
         self._loss_min_wall_s = offboard_loss_min_wall_s
-        self.armed = False
+        self._sticky = sticky_offboard
         self.mode = Px4Mode.HOLD  # PX4 boots in AUTO.LOITER
         self.intended_mode = Px4Mode.HOLD
-        self.failsafe = False
-        self.airborne = False
-        self.ever_airborne = False
-        self.armed_at_s = 0.0
-        self.landed_at_s: float | None = None
-        self.last_setpoint: Setpoint | None = None
-        self._hold: tuple[float, float, float] = self._estimate()
+        self.after_disarm_mode = Px4Mode.HOLD
         self._takeoff_target: tuple[float, float, float] = self._hold
         self._rtl_descending = False
-        self._battery_warned = 0  # 0 none, 1 low, 2 critical
+
+    def battery_thresholds(self) -> tuple[float, float]:
+        return self.params.get("BAT_LOW_THR"), self.params.get("BAT_CRIT_THR")
 
     # ---------------------------------------------------------------- derived state
     @property
@@ -110,10 +179,19 @@ class Commander:
             yaw_rate_radps=math.radians(p.get("MPC_YAWRAUTO_MAX")),
         )
 
-    @property
-    def prearm_ok(self) -> bool:
-        """SYS_STATUS PREARM_CHECK health (MAVSDK is_armable); cleared during a failsafe."""
-        return not self.failsafe and self.battery.charge > self.params.get("BAT_CRIT_THR")
+    def prearm_ok(self, now_s: float, wall_s: float) -> bool:
+        """SYS_STATUS PREARM_CHECK health (MAVSDK is_armable): cleared during a failsafe, with
+        a critical battery, and disarmed in OFFBOARD without an offboard signal (PX4's
+        "No offboard signal" arming check)."""
+        if self.failsafe or self.battery.charge <= self.params.get("BAT_CRIT_THR"):
+            return False
+        if not self.estimator_ready(now_s):
+            return False
+        return not (
+            not self.armed
+            and self.mode is Px4Mode.OFFBOARD
+            and not self.setpoint_fresh(now_s, wall_s)
+        )
 
     @property
     def system_status(self) -> int:
@@ -154,6 +232,8 @@ class Commander:
             return self._deny("Arming denied: battery critically low")
         if self.airborne:
             return self._deny("Arming denied: not landed")
+        if not self.estimator_ready(now_s):
+            return self._deny("Arming denied: no valid position estimate")
         if self.mode is Px4Mode.OFFBOARD and not self.setpoint_fresh(now_s, wall_s):
             return self._deny("Arming denied: no offboard signal")
         self.armed = True
@@ -171,6 +251,30 @@ class Commander:
             return self._deny("Disarming denied: not landed")
         self._disarm("Disarmed by external command")
         return MAV_RESULT_ACCEPTED
+
+    #: The horizontal speed limit's parameter and its unit in m/s (DO_CHANGE_SPEED sets it).
+    speed_param = ("MPC_XY_VEL_MAX", 1.0)
+
+    def request_mode_command(self, p: list[float], now_s: float, wall_s: float) -> int:
+        """DO_SET_MODE: p1 base mode (CUSTOM_MODE_ENABLED needed), p2 main, p3 sub mode."""
+        if not all(math.isfinite(v) for v in p[:3]):
+            return MAV_RESULT_DENIED
+        if not int(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return MAV_RESULT_DENIED
+        if not (0 <= p[1] < 256 and 0 <= p[2] < 256):
+            return MAV_RESULT_DENIED
+        mode = Px4Mode.from_main_sub(int(p[1]), int(p[2]))
+        if mode is None:
+            return MAV_RESULT_DENIED
+        return self.request_mode(mode, now_s, wall_s)
+
+    def request_takeoff_command(self, p7: float, origin_alt_m: float) -> int:
+        """NAV_TAKEOFF: PX4 reads a finite param7 as the AMSL altitude, NaN: MIS_TAKEOFF_ALT."""
+        alt = p7 if math.isfinite(p7) and abs(p7) < 1e5 else None
+        return self.request_takeoff(alt, origin_alt_m)
+
+    def mode_by_name(self, name: str) -> Px4Mode:
+        return Px4Mode[name]
 
     def request_mode(self, mode: Px4Mode, now_s: float, wall_s: float) -> int:
         if mode is Px4Mode.OFFBOARD:
@@ -280,19 +384,9 @@ class Commander:
                 if math.hypot(est[0] - self.home_ned[0], est[1] - self.home_ned[1]) < ARRIVED_M:
                     self._rtl_descending = True
             self._auto_disarm(now_s)
-        elif self.mode in (Px4Mode.LAND, Px4Mode.TAKEOFF, Px4Mode.RETURN_TO_LAUNCH):
-            self._enter(Px4Mode.HOLD)
+        elif self.mode in _PREVENT_ARMING:
+            self._enter(self.after_disarm_mode if self._sticky else Px4Mode.HOLD)
         self._battery_warnings()
-
-    def _update_airborne(self, now_s: float) -> None:
-        if not self.airborne and self.dyn.altitude_m > AIRBORNE_ALTITUDE_M:
-            self.airborne = True
-            self.ever_airborne = True
-            self.landed_at_s = None
-        elif self.airborne and self.dyn.on_ground and self.dyn.velocity[2] >= -0.01:
-            self.airborne = False
-            self.landed_at_s = now_s
-            self._announce(MAV_SEVERITY_INFO, "Landing detected")
 
     def _auto_disarm(self, now_s: float) -> None:
         if self.airborne:
@@ -311,19 +405,6 @@ class Commander:
             and now_s - self.armed_at_s >= preflight_s
         ):
             self._disarm("Disarmed by auto preflight disarming")
-
-    def _battery_warnings(self) -> None:
-        charge = self.battery.charge
-        if self._battery_warned < 2 and charge <= self.params.get("BAT_CRIT_THR"):
-            self._battery_warned = 2
-            self._announce(MAV_SEVERITY_CRITICAL, "Critical battery level! Landing advised")
-        elif self._battery_warned < 1 and charge <= self.params.get("BAT_LOW_THR"):
-            self._battery_warned = 1
-            self._announce(MAV_SEVERITY_WARNING, "Low battery level! Return advised")
-
-    def force_low_battery(self) -> None:
-        """The low-battery fault: the charge drops just under BAT_LOW_THR."""
-        self.battery.charge = min(self.battery.charge, self.params.get("BAT_LOW_THR") - 1e-3)
 
     # ---------------------------------------------------------------- control
     def control_target(self) -> Target | None:
@@ -347,10 +428,6 @@ class Commander:
         return Target(position_ned=self._hold)
 
     # ---------------------------------------------------------------- helpers
-    def _estimate(self) -> tuple[float, float, float]:
-        n, e, d = (float(v) for v in self.dyn.estimate)
-        return n, e, d
-
     def _deny(self, text: str) -> int:
         self._announce(MAV_SEVERITY_CRITICAL, text)
         return MAV_RESULT_TEMPORARILY_REJECTED
@@ -366,11 +443,19 @@ class Commander:
             self._hold = self._estimate()
         self.failsafe = False
         self.intended_mode = mode
+        if mode not in _PREVENT_ARMING:
+            self.after_disarm_mode = mode
         self._set_mode(mode)
 
     def _disarm(self, text: str) -> None:
         self.armed = False
         self.failsafe = False
-        if self.mode in (Px4Mode.LAND, Px4Mode.TAKEOFF, Px4Mode.RETURN_TO_LAUNCH):
+        if self._sticky:
+            self._enter(self.after_disarm_mode)
+        elif self.mode in _PREVENT_ARMING:
             self._enter(Px4Mode.HOLD)
         self._announce(MAV_SEVERITY_INFO, text)
+
+
+#: PX4 modes that prevent arming (and so are never returned to after a disarm).
+_PREVENT_ARMING = frozenset({Px4Mode.LAND, Px4Mode.TAKEOFF, Px4Mode.RETURN_TO_LAUNCH})

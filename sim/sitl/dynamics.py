@@ -2,7 +2,8 @@
 
 Per step of dt (simulated seconds), for position target p*, velocity feed-forward v_ff:
 
-    v_cmd = clip(v_ff + K_p (p* - p), per-axis limits)    (0.15 m/s per horizontal axis)
+    v_cmd = v_ff + K_p (p* - p), its horizontal norm capped at the autopilot's speed limit
+            (PX4 MPC_XY_VEL_MAX / ArduPilot WPNAV_SPEED), vertical at the climb/sink limits
     v    <- v + (v_cmd + j - v) (1 - exp(-dt / tau))       first-order response, time constant tau
     p    <- p + v dt
     j    <- j - j dt / tau_j + sigma_j sqrt(2 dt / tau_j) n,   n ~ N(0, I)   (tracking jitter, OU)
@@ -10,8 +11,11 @@ Per step of dt (simulated seconds), for position target p*, velocity feed-forwar
 
 The ground is down = 0 (z up is negative down): the vehicle cannot go below it and does not
 slide on it. The position the autopilot *reports* is the true one plus white noise of std
-``position_noise_m`` plus any position-glitch offset; the controller acts on that estimate,
-so a glitch moves the real vehicle (as an EKF reset does).
+``position_noise_m`` plus a slow error (the estimate offset: position glitches, a height
+bias from boot, and with ``gps_error_m`` > 0 a GPS-like error wandering as an OU process of
+that std per horizontal axis and correlation time ``gps_error_tau_s``); the controller acts
+on the estimate without the white noise, so a slow error moves the real vehicle (as an EKF
+error or reset does).
 """
 
 from __future__ import annotations
@@ -50,6 +54,8 @@ class DynamicsParams:
     position_noise_m: float
     tracking_jitter_mps: float
     jitter_tau_s: float
+    gps_error_m: float = 0.0
+    gps_error_tau_s: float = 30.0
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -75,7 +81,15 @@ class QballDynamics:
         self.yaw_rate_radps = 0.0
         self._jitter = np.zeros(3)
         self.estimate_offset = np.zeros(3)
-        self.estimate = self.position.copy()
+        self.gps_error = np.zeros(3)
+        if params.gps_error_m > 0.0:  # start in the stationary distribution
+            self.gps_error[:2] = rng.standard_normal(2) * params.gps_error_m
+        self.estimate = self.position + self.gps_error
+
+    @property
+    def slow_error(self) -> np.ndarray:
+        """Estimate minus truth without the white noise (what the controller is fooled by)."""
+        return self.estimate_offset + self.gps_error
 
     @property
     def altitude_m(self) -> float:
@@ -88,7 +102,7 @@ class QballDynamics:
     def glitch(self, north_m: float, east_m: float) -> None:
         """The position estimate jumps (the true vehicle does not)."""
         self.estimate_offset[:2] += (north_m, east_m)
-        self.estimate = self.position + self.estimate_offset
+        self.estimate = self.position + self.slow_error
 
     def step(self, dt_s: float, target: Target | None, limits: Limits, motors_on: bool) -> None:
         if dt_s <= 0.0:
@@ -125,12 +139,17 @@ class QballDynamics:
         if self.on_ground and self.velocity[2] >= 0.0:
             self.velocity[:2] = 0.0
         self.acceleration = (self.velocity - v_before) / dt_s
+        if p.gps_error_m > 0.0:
+            a = dt_s / p.gps_error_tau_s
+            self.gps_error[:2] += -self.gps_error[:2] * a + p.gps_error_m * math.sqrt(
+                2.0 * a
+            ) * self._rng.standard_normal(2)
         noise = (
             self._rng.standard_normal(3) * p.position_noise_m
             if p.position_noise_m > 0.0
             else np.zeros(3)
         )
-        self.estimate = self.position + self.estimate_offset + noise
+        self.estimate = self.position + self.slow_error + noise
 
     def _velocity_command(self, target: Target | None, limits: Limits) -> np.ndarray:
         v_cmd = np.zeros(3)
@@ -140,10 +159,12 @@ class QballDynamics:
             if target.position_ned is not None:
                 # The loop closes on the estimate, as the real position controller does.
                 err = np.asarray(target.position_ned, dtype=float) - (
-                    self.position + self.estimate_offset
+                    self.position + self.slow_error
                 )
                 v_cmd += np.nan_to_num(err) * self.params.position_gain_per_s
-        v_cmd[:2] = np.clip(v_cmd[:2], -limits.xy_speed_mps, limits.xy_speed_mps)
+        horizontal = math.hypot(float(v_cmd[0]), float(v_cmd[1]))
+        if horizontal > limits.xy_speed_mps:
+            v_cmd[:2] *= limits.xy_speed_mps / horizontal
         v_cmd[2] = float(np.clip(v_cmd[2], -limits.up_speed_mps, limits.down_speed_mps))
         return v_cmd
 

@@ -7,6 +7,10 @@ from typing import Any
 
 from companion.config import Config
 from sim.sitl.faults import FaultSpec
+from sim.sitl.params import ARDUPILOT_STREAM_PARAMS
+
+AUTOPILOTS = ("px4", "ardupilot")
+STREAM_GROUPS = tuple(name for name, _ in ARDUPILOT_STREAM_PARAMS)
 
 
 @dataclass(frozen=True)
@@ -15,6 +19,26 @@ class SitlOptions:
 
     ``SitlOptions.from_config(cfg, port=..., ...)`` takes the ``[sitl]`` section and
     overrides; the bare constructor gives the same defaults as SitlConfig.
+
+    The flavour and the real autopilots' habits (docs/benchmarks/sitl.md, "Flavours"):
+
+    * ``autopilot``: "px4" (PX4 SIH-like, the default) or "ardupilot" (ArduCopter 4.6-like:
+      its heartbeat and custom modes, GUIDED's rules, the SRn_* stream-rate rule);
+    * ``sticky_offboard`` (PX4): after a landing from OFFBOARD, PX4 returns to OFFBOARD on
+      disarm and is not armable until put in HOLD (real PX4 did; on by default);
+    * ``height_bias_m`` (PX4): local NED z on the ground at boot (real PX4 SIH with GPS/baro:
+      -0.6 .. +0.76 m boot to boot); relative altitude stays right;
+    * ``gps_error_m``: a GPS-grade position error (std per horizontal axis of a slowly
+      wandering error, correlation ``gps_error_tau_s``; real SIH: 0.3-0.8 m), reported as
+      eph in GPS_RAW_INT, ESTIMATOR_STATUS (PX4) and EKF_STATUS_REPORT (ArduPilot);
+    * ``xy_speed_max_mps``: the autopilot's horizontal speed limit at boot (PX4
+      MPC_XY_VEL_MAX, ArduPilot WPNAV_SPEED; real defaults 12 and 10 m/s); None: the
+      vehicle's ``max_speed_mps`` (the Qball);
+    * ``cold_start_s``: simulated seconds from boot until the estimator has a position and
+      the vehicle is armable (real ArduCopter SITL: about 42 s, real PX4 SIH about 4 s);
+    * ``stream_rates_hz`` (ArduPilot): SR0_* at boot, e.g. {"POSITION": 10}; real default
+      all 0 (almost no telemetry until the client asks);
+    * ``disarm_delay_s`` (ArduPilot): DISARM_DELAY, auto-disarm on the ground (real: 10 s).
     """
 
     host: str = "127.0.0.1"
@@ -46,10 +70,37 @@ class SitlOptions:
     battery_capacity_mah: float = 2500.0
     battery_low_fraction: float = 0.15
     battery_critical_fraction: float = 0.07
+    autopilot: str = "px4"
+    sticky_offboard: bool = True
+    height_bias_m: float = 0.0
+    gps_error_m: float = 0.0
+    gps_error_tau_s: float = 30.0
+    xy_speed_max_mps: float | None = None
+    cold_start_s: float = 0.0
+    stream_rates_hz: dict[str, float] = field(default_factory=dict)
+    disarm_delay_s: int = 10
 
     def __post_init__(self) -> None:
         if not 0.0 < self.speed_factor <= 20.0:
             raise ValueError(f"speed_factor must be in (0, 20], got {self.speed_factor}")
+        if self.autopilot not in AUTOPILOTS:
+            raise ValueError(f'autopilot must be "px4" or "ardupilot", got {self.autopilot!r}')
+        for name in ("gps_error_m", "cold_start_s"):
+            if not 0.0 <= getattr(self, name) < 1e4:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not abs(self.height_bias_m) <= 10.0:
+            raise ValueError(f"height_bias_m must be within +-10 m, got {self.height_bias_m}")
+        if not self.gps_error_tau_s > 0.0:
+            raise ValueError(f"gps_error_tau_s must be > 0, got {self.gps_error_tau_s}")
+        if self.xy_speed_max_mps is not None and not 0.0 < self.xy_speed_max_mps <= 20.0:
+            raise ValueError(f"xy_speed_max_mps must be in (0, 20], got {self.xy_speed_max_mps}")
+        for group, hz in self.stream_rates_hz.items():
+            if group not in STREAM_GROUPS or not 0.0 <= hz <= 50.0:
+                raise ValueError(
+                    f"stream_rates_hz: {group}={hz} (groups {', '.join(STREAM_GROUPS)}, 0-50 Hz)"
+                )
+        if not 0 <= self.disarm_delay_s <= 127:
+            raise ValueError(f"disarm_delay_s must be in 0..127, got {self.disarm_delay_s}")
         if self.positioning not in ("vision", "gps"):
             raise ValueError(f'positioning must be "vision" or "gps", got {self.positioning!r}')
         for name in ("port", "client_port"):

@@ -1,10 +1,13 @@
-"""The stand-in's parameter table and PX4's (non-extended) parameter protocol encoding.
+"""The stand-in's parameter tables and the (non-extended) parameter protocol encodings.
 
 PX4 sends INT32 parameters "bytewise": the int32's bytes reinterpreted as the float
-``param_value`` (param_type 6); REAL32 parameters (type 9) travel as they are. A PARAM_SET is
+``param_value`` (param_type 6); ArduPilot sends its integer parameters (INT8 / INT16 /
+INT32) "cast": the integer's value as a float. REAL32 parameters (type 9) travel as they
+are in both. A PARAM_SET is
 answered with PARAM_VALUE carrying the stored type and value; unknown names get no answer
-(MAVLINK.md §5). The autopilot reads its own behaviour (COM_OF_LOSS_T, COM_DISARM_LAND, ...)
-from this table, so a PARAM_SET changes what the stand-in does.
+(MAVLINK.md §5). The autopilot reads its own behaviour (COM_OF_LOSS_T, COM_DISARM_LAND,
+MPC_XY_VEL_MAX; ArduPilot's WPNAV_SPEED, DISARM_DELAY, SRn_*, ...) from its table, so a
+PARAM_SET changes what the stand-in does.
 """
 
 from __future__ import annotations
@@ -13,8 +16,11 @@ import math
 import struct
 from dataclasses import dataclass
 
+MAV_PARAM_TYPE_INT8 = 2
+MAV_PARAM_TYPE_INT16 = 4
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9
+_INT_TYPES = (MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32)
 
 
 @dataclass
@@ -37,11 +43,16 @@ def wire_to_int32(value: float) -> int:
 
 
 class ParamTable:
-    """Named PX4 parameters with fixed order (param_index) and types."""
+    """Named parameters with fixed order (param_index), types and wire encoding.
 
-    def __init__(self, params: list[Param]) -> None:
+    ``bytewise`` True: PX4's INT32 encoding; False: ArduPilot's (the value cast to float).
+    """
+
+    def __init__(self, params: list[Param], *, bytewise: bool = True) -> None:
         self._params = list(params)
         self._index = {p.name: i for i, p in enumerate(self._params)}
+        self.bytewise = bytewise
+        self.version = 0  # bumped by every change (the stand-in re-reads what depends on it)
 
     def __len__(self) -> int:
         return len(self._params)
@@ -76,22 +87,31 @@ class ParamTable:
         param = self.by_name(name)
         if param is None:
             return None
-        if param.param_type == MAV_PARAM_TYPE_INT32:
-            candidate: float | int = wire_to_int32(wire_value)
+        candidate: float | int
+        if param.param_type in _INT_TYPES:
+            if self.bytewise and param.param_type == MAV_PARAM_TYPE_INT32:
+                candidate = wire_to_int32(wire_value)
+            elif math.isfinite(wire_value):
+                candidate = round(wire_value)
+            else:
+                return param
         else:
             candidate = float(wire_value)
         if math.isfinite(candidate) and param.min_value <= candidate <= param.max_value:
             param.value = candidate
+            self.version += 1
         return param
 
     def set_value(self, name: str, value: float) -> None:
         param = self._params[self._index[name]]
-        param.value = int(value) if param.param_type == MAV_PARAM_TYPE_INT32 else float(value)
+        param.value = int(value) if param.param_type in _INT_TYPES else float(value)
+        self.version += 1
 
-    @staticmethod
-    def wire_value(param: Param) -> float:
-        if param.param_type == MAV_PARAM_TYPE_INT32:
-            return int32_to_wire(int(param.value))
+    def wire_value(self, param: Param) -> float:
+        if param.param_type in _INT_TYPES:
+            if self.bytewise and param.param_type == MAV_PARAM_TYPE_INT32:
+                return int32_to_wire(int(param.value))
+            return float(int(param.value))
         return float(param.value)
 
 
@@ -133,3 +153,53 @@ def px4_params(
             Param("SYS_AUTOSTART", 10040, i32, 0, 9_999_999),
         ]
     )
+
+
+#: ArduPilot's stream groups (SRn_<name>, MAV_DATA_STREAM id), in parameter order.
+ARDUPILOT_STREAM_PARAMS = (
+    ("RAW_SENS", 1),
+    ("EXT_STAT", 2),
+    ("RC_CHAN", 3),
+    ("RAW_CTRL", 4),
+    ("POSITION", 6),
+    ("EXTRA1", 10),
+    ("EXTRA2", 11),
+    ("EXTRA3", 12),
+    ("PARAMS", -1),
+    ("ADSB", -1),
+)
+
+
+def ardupilot_params(
+    *,
+    xy_speed_mps: float,
+    z_speed_mps: float,
+    yaw_rate_degps: float,
+    disarm_delay_s: int,
+    stream_rates_hz: dict[str, float],
+    links: int = 2,
+) -> ParamTable:
+    """The ArduCopter 4.6 parameters the stand-in knows (names, units, types as ArduPilot's:
+    speeds in cm/s, SRn_* per MAVLink channel n, 0 = that stream group off)."""
+    real, i8, i16, i32 = (
+        MAV_PARAM_TYPE_REAL32,
+        MAV_PARAM_TYPE_INT8,
+        MAV_PARAM_TYPE_INT16,
+        MAV_PARAM_TYPE_INT32,
+    )
+    params = [
+        Param("ATC_RATE_Y_MAX", yaw_rate_degps, real, 0.0, 1080.0),
+        Param("DISARM_DELAY", disarm_delay_s, i8, 0, 127),
+        Param("LAND_SPEED", round(z_speed_mps * 100), i16, 30, 200),
+        Param("RTL_ALT", 0, i32, 0, 300000),
+        Param("SYSID_THISMAV", 1, i16, 1, 255),
+        Param("WPNAV_RADIUS", 5.0, real, 5.0, 1000.0),
+        Param("WPNAV_SPEED", xy_speed_mps * 100.0, real, 0.0, 2000.0),
+        Param("WPNAV_SPEED_DN", z_speed_mps * 100.0, real, 1.0, 500.0),
+        Param("WPNAV_SPEED_UP", z_speed_mps * 100.0, real, 1.0, 1000.0),
+    ]
+    for n in range(links):
+        for group, _ in ARDUPILOT_STREAM_PARAMS:
+            hz = stream_rates_hz.get(group, 0.0) if n == 0 else 0.0
+            params.append(Param(f"SR{n}_{group}", round(hz), i16, 0, 50))
+    return ParamTable(sorted(params, key=lambda p: p.name), bytewise=False)

@@ -1,5 +1,11 @@
 """Incoming MAVLink: commands (MAVLINK.md §3), parameters (§5), offboard setpoints (§6),
-PING and TIMESYNC. Everything else is ignored; nothing here raises on odd input.
+REQUEST_DATA_STREAM (ArduPilot), PING and TIMESYNC. Everything else is ignored; nothing
+here raises on odd input.
+
+A position setpoint with NaN in a field it uses is never applied; it is counted
+(``commander.nan_setpoints``) and logged, loudly in the ArduPilot flavour with a STATUSTEXT:
+real ArduCopter SITL dies of one (SIGFPE in GUIDED's set_destination), so a test can assert
+that the app never sends one.
 
 ACKs go from component 1 to the sender (target_system / target_component = the sender's
 ids), on the link the command came in on, right after the HEARTBEAT showing the new state.
@@ -10,6 +16,7 @@ is lost).
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from typing import Any, Protocol
@@ -30,18 +37,19 @@ from pymavlink.dialects.v20.development import (  # the values, from the dialect
     MAV_FRAME_GLOBAL_INT,
     MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
     MAV_FRAME_LOCAL_NED,
-    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     MAV_RESULT_ACCEPTED,
     MAV_RESULT_DENIED,
+    MAV_RESULT_FAILED,
     MAV_RESULT_UNSUPPORTED,
+    MAV_SEVERITY_CRITICAL,
 )
 
+from sim.sitl.arducopter import ArduCommander
 from sim.sitl.commander import FORCE_MAGIC, Commander
 from sim.sitl.dynamics import Target
 from sim.sitl.faults import FaultState
 from sim.sitl.geo import GeoOrigin
 from sim.sitl.link import Address, UdpLink
-from sim.sitl.modes import Px4Mode
 from sim.sitl.params import ParamTable
 from sim.sitl.telemetry import MSG_NAMES
 
@@ -49,11 +57,13 @@ _MAX_SETPOINT_M = 1.0e4
 _MAX_SETPOINT_MPS = 20.0
 _RETRY_MEMORY_S = 3.0
 
+log = logging.getLogger(__name__)
+
 
 class Host(Protocol):
     """What the handlers need from the autopilot."""
 
-    commander: Commander
+    commander: Commander | ArduCommander
     params: ParamTable
     faults: FaultState
     origin: GeoOrigin
@@ -71,7 +81,15 @@ class Host(Protocol):
 
     def broadcast(self, msg: Any) -> None: ...
 
-    def send_message_now(self, link: UdpLink, name: str) -> bool: ...
+    def send_message_now(self, link: UdpLink, name: str) -> bool | None:
+        """True sent, False not a message this autopilot has, None not available yet."""
+        ...
+
+    def request_data_stream(
+        self, link: UdpLink, stream_id: int, rate_hz: int, start: bool
+    ) -> None: ...
+
+    def announce(self, severity: int, text: str) -> None: ...
 
     def set_message_interval(self, link: UdpLink, msg_id: int, interval_us: float) -> bool: ...
 
@@ -112,6 +130,7 @@ class MessageHandler:
             "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
             "MISSION_REQUEST_LIST": self._mission_list,
+            "REQUEST_DATA_STREAM": self._data_stream,
             "PING": self._ping,
             "TIMESYNC": self._timesync,
         }
@@ -165,17 +184,9 @@ class MessageHandler:
                 return c.request_disarm(force=p[1] == FORCE_MAGIC)
             return MAV_RESULT_DENIED
         if cmd == MAV_CMD_DO_SET_MODE:
-            if not _finite(p[0], p[1], p[2]) or not int(p[0]) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return MAV_RESULT_DENIED
-            if not (0 <= p[1] < 256 and 0 <= p[2] < 256):
-                return MAV_RESULT_DENIED
-            mode = Px4Mode.from_main_sub(int(p[1]), int(p[2]))
-            if mode is None:
-                return MAV_RESULT_DENIED
-            return c.request_mode(mode, now_s, wall_s)
+            return c.request_mode_command(p, now_s, wall_s)
         if cmd == MAV_CMD_NAV_TAKEOFF:
-            alt = p[6] if _finite(p[6]) and abs(p[6]) < 1e5 else None
-            return c.request_takeoff(alt, self.host.origin.alt_m)
+            return c.request_takeoff_command(p[6], self.host.origin.alt_m)
         if cmd == MAV_CMD_NAV_LAND:
             return c.request_land()
         if cmd == MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -200,9 +211,10 @@ class MessageHandler:
                 name = "AUTOPILOT_VERSION"
             else:
                 name = MSG_NAMES.get(int(p[0])) if _finite(p[0]) and 0 <= p[0] < 1e6 else None
-            if name is None or not self.host.send_message_now(link, name):
-                return MAV_RESULT_UNSUPPORTED
-            return MAV_RESULT_ACCEPTED
+            sent = None if name is None else self.host.send_message_now(link, name)
+            if sent is None and name is not None:
+                return MAV_RESULT_FAILED  # e.g. HOME_POSITION before there is a home
+            return MAV_RESULT_ACCEPTED if sent else MAV_RESULT_UNSUPPORTED
         return MAV_RESULT_UNSUPPORTED
 
     def _reposition(self, msg: Any, p: list[float]) -> int:
@@ -224,7 +236,8 @@ class MessageHandler:
         if not _finite(speed_mps):
             return MAV_RESULT_DENIED
         value = airframe if speed_mps <= 0.0 else min(speed_mps, airframe)
-        self.host.params.set_value("MPC_XY_VEL_MAX", value)
+        name, unit_mps = self.host.commander.speed_param
+        self.host.params.set_value(name, value / unit_mps)
         return MAV_RESULT_ACCEPTED
 
     # ---------------------------------------------------------------- parameters
@@ -263,9 +276,34 @@ class MessageHandler:
     def _setpoint_local(self, msg: Any, link: UdpLink) -> None:
         if msg.target_system not in (0, 1) or self._setpoints_dropped():
             return
+        if has_nan_position(msg):
+            self._nan_setpoint(msg)
+            return
         target = local_target(msg, self.host.commander.dyn.yaw_rad)
         if target is not None:
             self.host.commander.on_setpoint(target, *self.host.now())
+
+    def _nan_setpoint(self, msg: Any) -> None:
+        c = self.host.commander
+        c.nan_setpoints += 1
+        xyz = (msg.x, msg.y, msg.z)
+        if isinstance(c, ArduCommander):
+            if c.nan_setpoints in (1, 10, 100) or c.nan_setpoints % 1000 == 0:
+                log.error(
+                    "sitl: NaN position setpoint %s rejected (%d so far); real ArduPilot "
+                    "SITL crashes on one",
+                    xyz,
+                    c.nan_setpoints,
+                )
+                self.host.announce(MAV_SEVERITY_CRITICAL, "NaN setpoint rejected (crashes AP)")
+        elif c.nan_setpoints in (1, 100) or c.nan_setpoints % 1000 == 0:
+            log.warning("sitl: NaN position setpoint %s ignored (%d)", xyz, c.nan_setpoints)
+
+    def _data_stream(self, msg: Any, link: UdpLink) -> None:
+        if _for_us(msg):
+            self.host.request_data_stream(
+                link, int(msg.req_stream_id), int(msg.req_message_rate), bool(msg.start_stop)
+            )
 
     def _setpoint_global(self, msg: Any, link: UdpLink) -> None:
         if self._setpoints_dropped() or msg.target_system not in (0, 1):
@@ -301,6 +339,15 @@ class MessageHandler:
     def _timesync(self, msg: Any, link: UdpLink) -> None:
         if msg.tc1 == 0:
             self.host.reply(link, self.host.timesync_reply(int(msg.ts1)))
+
+
+def has_nan_position(msg: Any) -> bool:
+    """A SET_POSITION_TARGET_LOCAL_NED whose used x/y/z holds a NaN."""
+    mask = int(msg.type_mask)
+    return any(
+        not mask & (1 << i) and isinstance(v, float) and math.isnan(v)
+        for i, v in enumerate((msg.x, msg.y, msg.z))
+    )
 
 
 def local_target(msg: Any, yaw_rad: float) -> Target | None:

@@ -13,16 +13,20 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as apm
 from pymavlink.dialects.v20 import development as mavlink
 
+from sim.sitl.arducopter import ArduCommander
 from sim.sitl.battery import Battery
 from sim.sitl.clock import SimClock
 from sim.sitl.commander import Commander
+from sim.sitl.copter_modes import copter_base_mode
 from sim.sitl.dynamics import QballDynamics
 from sim.sitl.geo import GeoOrigin
 from sim.sitl.modes import base_mode
 
 MAV_TYPE_QUADROTOR = 2
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
 
 # MAV_SYS_STATUS_SENSOR bits
@@ -89,9 +93,15 @@ DEFAULT_RATES_HZ: dict[str, float] = {
 #: Messages a REQUEST_MESSAGE may ask for beyond the streams.
 ON_REQUEST = ("AUTOPILOT_VERSION", "GPS_GLOBAL_ORIGIN")
 
+#: ArduPilot's own messages (ardupilotmega dialect) that the ArduPilot flavour sends.
+ARDUPILOT_MESSAGES = ("WIND", "EKF_STATUS_REPORT")
+
 _MSG_IDS: dict[str, int] = {
-    name: int(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"))
-    for name in (*DEFAULT_RATES_HZ, *ON_REQUEST)
+    **{
+        name: int(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"))
+        for name in (*DEFAULT_RATES_HZ, *ON_REQUEST, "EXTENDED_SYS_STATE")
+    },
+    **{name: int(getattr(apm, f"MAVLINK_MSG_ID_{name}")) for name in ARDUPILOT_MESSAGES},
 }
 MSG_NAMES: dict[int, str] = {v: k for k, v in _MSG_IDS.items()}
 
@@ -115,6 +125,7 @@ def msg_id(name: str) -> int:
 class SensorSetup:
     positioning: str  # "vision" or "gps"
     global_origin: bool
+    gps_error_m: float = 0.0
 
 
 class TelemetryBuilder:
@@ -122,7 +133,7 @@ class TelemetryBuilder:
 
     def __init__(
         self,
-        commander: Commander,
+        commander: Commander | ArduCommander,
         dynamics: QballDynamics,
         battery: Battery,
         clock: SimClock,
@@ -138,13 +149,28 @@ class TelemetryBuilder:
         self.sensors = sensors
         self._rng = rng
         self._ping_seq = 0
-        self._builders = {name: getattr(self, f"_{name.lower()}") for name in _MSG_IDS}
+        self._builders = {
+            name: getattr(self, f"_{name.lower()}")
+            for name in _MSG_IDS
+            if hasattr(self, f"_{name.lower()}")
+        }
 
     def can_build(self, name: str) -> bool:
         return name in self._builders
 
     def build(self, name: str) -> Any:
+        """The message now; None when there is nothing to send (no position estimate yet)."""
         return self._builders[name]()
+
+    def _ready(self) -> bool:
+        return self.cmd.estimator_ready(self.clock.sim_s())
+
+    def eph_m(self) -> float:
+        """The horizontal position accuracy the estimator reports (1 sigma radial, m): a
+        GPS-grade error's sqrt(2) std, else what the positioning is good for."""
+        if self.sensors.gps_error_m > 0.0:
+            return math.sqrt(2.0) * self.sensors.gps_error_m
+        return 0.5 if self.sensors.positioning == "gps" else 0.02
 
     # ---------------------------------------------------------------- time
     def _boot_ms(self) -> int:
@@ -162,9 +188,13 @@ class TelemetryBuilder:
             bits |= SENSOR_GPS
         return bits
 
+    def _position_bits(self) -> int:
+        return SENSOR_GPS | SENSOR_VISION_POSITION
+
     # ---------------------------------------------------------------- builders
     def _heartbeat(self) -> Any:
         c = self.cmd
+        assert isinstance(c, Commander)
         return mavlink.MAVLink_heartbeat_message(
             MAV_TYPE_QUADROTOR,
             MAV_AUTOPILOT_PX4,
@@ -176,7 +206,11 @@ class TelemetryBuilder:
 
     def _sys_status(self) -> Any:
         present = self.sensor_bits() | SENSOR_PREARM_CHECK
-        health = present if self.cmd.prearm_ok else present & ~SENSOR_PREARM_CHECK
+        health = present
+        if not self.cmd.prearm_ok(self.clock.sim_s(), self.clock.wall_s()):
+            health &= ~SENSOR_PREARM_CHECK
+        if not self._ready():
+            health &= ~self._position_bits()  # cold start: no position estimate yet
         b = self.battery
         return mavlink.MAVLink_sys_status_message(
             present,
@@ -217,20 +251,21 @@ class TelemetryBuilder:
             lat, lon, alt = self._geodetic()
             speed = math.hypot(float(v[0]), float(v[1]))
             cog = int(math.degrees(math.atan2(float(v[1]), float(v[0]))) % 360 * 100)
+            eph = self.eph_m()
             return mavlink.MAVLink_gps_raw_int_message(
                 self._usec(),
-                3,
+                3 if self._ready() else 1,
                 lat,
                 lon,
                 alt,
-                80,
-                120,
+                _clamp(eph * 100, 0, 65534),  # PX4: eph in cm
+                _clamp(eph * 150, 0, 65534),
                 _clamp(speed * 100, 0, 65534),
                 cog,
                 12,
                 alt,
-                500,
-                800,
+                _clamp(eph * 1000, 0, 2**32 - 1),  # h_acc mm
+                _clamp(eph * 1500, 0, 2**32 - 1),
                 200,
                 0,
                 0,
@@ -280,11 +315,15 @@ class TelemetryBuilder:
         )
 
     def _local_position_ned(self) -> Any:
+        if not self._ready():
+            return None
         n, e, d = (float(x) for x in self.dyn.estimate)
         vn, ve, vd = (float(x) for x in self.dyn.velocity)
         return mavlink.MAVLink_local_position_ned_message(self._boot_ms(), n, e, d, vn, ve, vd)
 
     def _global_position_int(self) -> Any:
+        if not self._ready():
+            return None
         lat, lon, alt = self._geodetic()
         rel_mm = _clamp(
             (self.cmd.home_ned[2] - float(self.dyn.estimate[2])) * 1000, -(2**31), 2**31 - 1
@@ -397,9 +436,10 @@ class TelemetryBuilder:
         b = self.battery
         cell_mv = _clamp(b.cell_voltage_v * 1000, 0, 65534)
         voltages = [cell_mv] * min(b.cells, 10) + [65535] * (10 - min(b.cells, 10))
-        if b.charge <= self.cmd.params.get("BAT_CRIT_THR"):
+        low, critical = self.cmd.battery_thresholds()
+        if b.charge <= critical:
             charge_state = 3  # CRITICAL
-        elif b.charge <= self.cmd.params.get("BAT_LOW_THR"):
+        elif b.charge <= low:
             charge_state = 2  # LOW
         else:
             charge_state = 1  # OK
@@ -421,14 +461,18 @@ class TelemetryBuilder:
         )
 
     def _estimator_status(self) -> Any:
+        eph = self.eph_m()
+        flags = 0x3FF if self._ready() else 0x1  # attitude only during the cold start
         return mavlink.MAVLink_estimator_status_message(
-            self._usec(), 0x3FF, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, 0.02, 0.02
+            self._usec(), flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, eph, max(0.02, 1.5 * eph)
         )
 
     def _vibration(self) -> Any:
         return mavlink.MAVLink_vibration_message(self._usec(), 0.01, 0.01, 0.01, 0, 0, 0)
 
     def _home_position(self) -> Any:
+        if not self._ready():
+            return None  # no home before the estimator has a position
         n, e, d = self.cmd.home_ned
         lat, lon, alt = self.origin.to_geodetic(n, e, d)
         return mavlink.MAVLink_home_position_message(
@@ -509,4 +553,64 @@ class TelemetryBuilder:
     ) -> Any:
         return mavlink.MAVLink_command_ack_message(
             command, result, 0, 0, target_system, target_component
+        )
+
+
+_ARDUCOPTER_VERSION = (4 << 24) | (6 << 16) | (2 << 8) | 255  # 4.6.2 official
+_EKF_FLAGS_OK = 0x01 | 0x02 | 0x04 | 0x08 | 0x10 | 0x20 | 0x100 | 0x200  # att..pred_pos_abs
+
+
+class ArduTelemetryBuilder(TelemetryBuilder):
+    """The ArduCopter flavour: its heartbeat and version, WIND (#168, the world's wind) and
+    EKF_STATUS_REPORT (#193), both from the ardupilotmega dialect.
+
+    ``wind`` returns the last sampled world wind (NED, m/s) or None when it is missing.
+    """
+
+    def __init__(self, *args: Any, wind: Any, **kw: Any) -> None:
+        self._wind_source = wind
+        super().__init__(*args, **kw)
+
+    def _heartbeat(self) -> Any:
+        c = self.cmd
+        assert isinstance(c, ArduCommander)
+        return mavlink.MAVLink_heartbeat_message(
+            MAV_TYPE_QUADROTOR,
+            MAV_AUTOPILOT_ARDUPILOTMEGA,
+            copter_base_mode(c.mode, c.armed),
+            c.mode.custom_mode,
+            c.system_status,
+            3,
+        )
+
+    def _autopilot_version(self) -> Any:
+        return mavlink.MAVLink_autopilot_version_message(
+            _CAPABILITIES,
+            _ARDUCOPTER_VERSION,
+            0,
+            0,
+            0,
+            list(b"1ebd4d99"),
+            [0] * 8,
+            [0] * 8,
+            0x1209,
+            0x5740,
+            0x504C554D45534954,
+            [0] * 18,
+        )
+
+    def _wind(self) -> Any:
+        wind = self._wind_source()
+        if wind is None:
+            return None
+        wn, we = wind
+        speed = math.hypot(wn, we)
+        from_deg = math.degrees(math.atan2(-we, -wn)) % 360.0 if speed > 0.0 else 0.0
+        return apm.MAVLink_wind_message(from_deg, speed, 0.0)
+
+    def _ekf_status_report(self) -> Any:
+        ready = self._ready()
+        ratio = min(1.0, self.eph_m() / 5.0)
+        return apm.MAVLink_ekf_status_report_message(
+            _EKF_FLAGS_OK if ready else 0x01, 0.05, ratio, 0.05, 0.05, 0.0, 0.0
         )

@@ -154,7 +154,9 @@ def _dynamics(jitter: float = 0.0, noise: float = 0.0) -> QballDynamics:
     return QballDynamics(params, np.random.default_rng(1), (0.0, 0.0, -1.0))
 
 
-def test_speed_is_limited_per_axis_and_heading_rate_to_15_deg_per_s() -> None:
+def test_horizontal_speed_is_limited_in_norm_and_heading_rate_to_15_deg_per_s() -> None:
+    """PX4's MPC_XY_VEL_MAX (and ArduPilot's WPNAV_SPEED) cap the horizontal speed, not
+    each axis: on a diagonal the vehicle flies 0.15 m/s, not 0.21."""
     dyn = _dynamics()
     limits = Limits(0.15, 0.15, 0.15, math.radians(15.0))
     target = Target(position_ned=(10.0, -10.0, -3.0), yaw_rad=3.0)  # 172 deg: > 10 s away
@@ -162,9 +164,9 @@ def test_speed_is_limited_per_axis_and_heading_rate_to_15_deg_per_s() -> None:
     peak = np.zeros(3)
     for _ in range(500):
         dyn.step(0.02, target, limits, motors_on=True)
-        peak = np.maximum(peak, np.abs(dyn.velocity))
+        peak = np.maximum(peak, [math.hypot(*dyn.velocity[:2]), abs(dyn.velocity[2]), 0.0])
         assert abs(dyn.yaw_rate_radps) <= math.radians(15.0) + 1e-12
-    assert np.all(peak <= 0.15 + 1e-9) and np.all(peak > 0.149)
+    assert np.all(peak[:2] <= 0.15 + 1e-9) and np.all(peak[:2] > 0.149)
     assert dyn.yaw_rad - yaw_before == pytest.approx(math.radians(15.0) * 10.0, rel=0.02)
 
 

@@ -6,11 +6,11 @@ failed, nothing commanded) with a message that says what to do:
 
 - an offboard climb on ArduPilot (ArduCopter never lifts off on one and disarms after
   10 s): use ``vehicle.takeoff = "action"``;
+- the autopilot's horizontal position accuracy worse than the fence can hold
+  (``position_fit``);
 - ``[arena] origin = "vehicle"``: the arena is placed so that its start is where the
   vehicle stands (logged as ``arena_placed``);
 - the vehicle farther than ``arena.start_tolerance_m`` from the arena's start;
-- the autopilot's horizontal position accuracy worse than the fence can hold
-  (``position_fit``);
 - the autopilot's own horizontal speed limit set to ``vehicle.max_speed_mps`` (a
   failure is a warning: the carrot still paces the setpoint).
 
@@ -88,15 +88,7 @@ class Preflight:
                 ' on an offboard climb and disarms after 10 s; use takeoff = "action"'
                 " (NAV_TAKEOFF, then offboard)",
             )
-        if cfg.arena.origin == "vehicle":
-            north, east = origin_placing_start_at(cfg.arena, s.north_m, s.east_m)
-            self.arena = cfg.arena.model_copy(
-                update={"origin_north_m": north, "origin_east_m": east}
-            )
-            self.vehicle.place_arena(self.arena)
-            self.event("arena_placed", origin_north_m=north, origin_east_m=east)
-            log.info("arena placed: origin at NED (%.3f, %.3f) m", north, east)
-        self._check_start()
+        # First: with a position this poor, where the vehicle stands is not known either.
         problem = position_fit(cfg, s.h_accuracy_m, s.h_accuracy_source)
         if problem is not None:
             raise _refuse(self.event, "position_accuracy", problem)
@@ -108,6 +100,15 @@ class Preflight:
             source=s.h_accuracy_source,
             needed_m=accuracy_needed_m(cfg),
         )
+        if cfg.arena.origin == "vehicle":
+            north, east = origin_placing_start_at(cfg.arena, s.north_m, s.east_m)
+            self.arena = cfg.arena.model_copy(
+                update={"origin_north_m": north, "origin_east_m": east}
+            )
+            self.vehicle.place_arena(self.arena)
+            self.event("arena_placed", origin_north_m=north, origin_east_m=east)
+            log.info("arena placed: origin at NED (%.3f, %.3f) m", north, east)
+        self._check_start()
         if cfg.vehicle.autopilot_speed_limit:
             await self._limit_speed()
 

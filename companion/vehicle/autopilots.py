@@ -18,7 +18,8 @@ Measured against a real PX4 (SIH SITL) and a real ArduCopter 4.6.2 SITL
   restored too), ArduCopter ``WPNAV_SPEED`` (cm/s, at least 20: GUIDED position control
   flies at it).
 - **After landing.** PX4 keeps OFFBOARD as its intended mode and refuses the next arm
-  until put in HOLD; ArduCopter lands in LAND, and mavsdk's arm() switches it to GUIDED.
+  until put in HOLD; ArduCopter stays in LAND, where mavsdk's arm() first sets BRAKE,
+  which ArduCopter does not arm in: the adapter sets STABILIZE, its boot mode.
 """
 
 from __future__ import annotations

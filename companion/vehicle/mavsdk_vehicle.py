@@ -74,6 +74,9 @@ _LOST = {"NO_SYSTEM", "CONNECTION_ERROR"}
 COMMAND_TIMEOUT_S = 5.0
 PARAM_LIST_TIMEOUT_S = 30.0  # PARAM_REQUEST_LIST: PX4 has about 900 parameters
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_CMD_DO_SET_MODE = 176
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+ARDUCOPTER_STABILIZE = 0
 MAV_RESULT_ACCEPTED = 0
 MAV_SENSOR_ROTATION_PITCH_270 = 25  # a DISTANCE_SENSOR looking down
 GPS_FIX_3D = 3
@@ -276,14 +279,19 @@ class MavsdkVehicle:
             log.info("telemetry rates accepted for %s", ", ".join(self.rate_results))
 
     async def _set_message_interval(self, msg_id: int, hz: float) -> str:
+        return await self._command_long(MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz)
+
+    async def _command_long(self, command_id: int, *args: float) -> str:
+        """A COMMAND_LONG through mavlink_direct (unset params 0); "ACCEPTED" or what the
+        autopilot answered instead."""
         if self._direct is None:
             return "not connected"
         params = {f"param{i}": 0.0 for i in range(1, 8)}
-        params |= {"param1": float(msg_id), "param2": 1e6 / hz}
+        params |= {f"param{i}": float(v) for i, v in enumerate(args, start=1)}
         fields = {
             "target_system": self._system_id,
             "target_component": 1,
-            "command": MAV_CMD_SET_MESSAGE_INTERVAL,
+            "command": command_id,
             "confirmation": 0,
             **params,
         }
@@ -647,9 +655,19 @@ class MavsdkVehicle:
         return restored
 
     async def ready_to_arm_again(self) -> str | None:
-        """After landing: leave the autopilot where the next mission can arm (PX4: HOLD,
-        or it keeps OFFBOARD as its intended mode and refuses to arm); the mode set, or None."""
-        if not hold_after_landing(self.state.autopilot):
-            return None
-        await self.hold()
-        return "HOLD"
+        """After landing: leave the autopilot where the next mission can arm; the mode set.
+
+        PX4 keeps OFFBOARD as its intended mode and refuses to arm: HOLD. ArduCopter stays
+        in LAND, and mavsdk's arm() from LAND first sets BRAKE, which ArduCopter does not
+        arm in: STABILIZE, the mode it boots in (mavsdk's takeoff sets GUIDED itself)."""
+        if hold_after_landing(self.state.autopilot):
+            await self.hold()
+            return "HOLD"
+        if self.state.autopilot == ARDUPILOT:
+            result = await self._command_long(
+                MAV_CMD_DO_SET_MODE, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ARDUCOPTER_STABILIZE
+            )
+            if result != "ACCEPTED":
+                raise CommandRejected(f"set mode STABILIZE: {result}")
+            return "STABILIZED"
+        return None

@@ -87,49 +87,98 @@ def fly(
     during: During | None = None,
     handle_signals: bool = False,
     notifier: Any = None,
+    sitl_cfg: Config | None = None,
+    **sitl_options: Any,
 ) -> Flight:
-    """One whole flight against a fresh stand-in; see the module docstring."""
+    """One whole flight against a fresh stand-in; see the module docstring.
+
+    ``sitl_options`` go to ``SitlOptions`` (``autopilot="ardupilot"``, ``height_bias_m``,
+    ...); ``sitl_cfg`` is the stand-in's own config when it differs from the app's (e.g. an
+    arena placed elsewhere in NED: the vehicle then stands elsewhere)."""
+    (flight,) = fly_in_a_row(
+        cfg,
+        log_dir,
+        1,
+        scenario=scenario,
+        faults=faults,
+        during=during,
+        handle_signals=handle_signals,
+        notifier=notifier,
+        sitl_cfg=sitl_cfg,
+        **sitl_options,
+    )
+    return flight
+
+
+def fly_in_a_row(
+    cfg: Config,
+    log_dir: Path,
+    missions: int,
+    *,
+    scenario: str = "exp1",
+    faults: str = "",
+    during: During | None = None,
+    handle_signals: bool = False,
+    notifier: Any = None,
+    sitl_cfg: Config | None = None,
+    on_stand_in: Callable[[SitlThread], None] | None = None,
+    **sitl_options: Any,
+) -> list[Flight]:
+    """``missions`` flights one after the other against one stand-in (as ``fly``);
+    ``on_stand_in`` sees the stand-in after each flight, before it stops."""
     route_mavsdk_logs()  # mavsdk's C++ lines into logging, not onto stderr
     world = make_scenario(cfg, scenario)
+    stand_in_cfg = cfg if sitl_cfg is None else sitl_cfg
     opts = SitlOptions.from_config(
-        cfg,
+        stand_in_cfg,
         port=free_udp_port(),
         client_port=free_udp_port(),
         gcs_port=None,
         speed_factor=SPEED_FACTOR,
         seed=world.seed,
         faults=FaultSpec.parse(faults),
+        **sitl_options,
     )
-    with SitlThread(cfg, world, opts) as sitl:
+    flights: list[Flight] = []
+    with SitlThread(stand_in_cfg, world, opts) as sitl:
         flight_cfg = cfg.with_overrides(vehicle={"connection_url": sitl.client_url})
-        runners: list[MissionRunner] = []
+        for _ in range(missions):
 
-        async def main() -> FlightResult:
-            flight = asyncio.ensure_future(
-                fly_mission(
-                    flight_cfg,
-                    log_dir=log_dir,
-                    scenario_name=scenario,
-                    handle_signals=handle_signals,
-                    on_runner=runners.append,
-                    notifier=notifier,
+            async def main() -> FlightResult:
+                runners: list[MissionRunner] = []
+                flight = asyncio.ensure_future(
+                    fly_mission(
+                        flight_cfg,
+                        log_dir=log_dir,
+                        scenario_name=scenario,
+                        handle_signals=handle_signals,
+                        on_runner=runners.append,
+                        notifier=notifier,
+                    )
                 )
-            )
-            helper = None
-            if during is not None:
-                await wait_for(lambda: bool(runners), 10.0, "the runner")
-                helper = asyncio.ensure_future(during(runners[0], sitl))
-            try:
-                return await flight
-            finally:
-                if helper is not None:
-                    if not helper.done():
-                        helper.cancel()
-                    with contextlib.suppress(asyncio.CancelledError):
-                        await helper
+                helper = None
+                if during is not None:
+                    await wait_for(lambda: bool(runners), 10.0, "the runner")
+                    helper = asyncio.ensure_future(during(runners[0], sitl))
+                try:
+                    return await flight
+                finally:
+                    if helper is not None:
+                        if not helper.done():
+                            helper.cancel()
+                        with contextlib.suppress(asyncio.CancelledError):
+                            await helper
 
-        t0 = time.monotonic()
-        result = asyncio.run(main())
-        wall_s = time.monotonic() - t0
-        after = sitl.vehicle_state()
-    return Flight(result, read_log(result.log_path), after, wall_s)
+            t0 = time.monotonic()
+            result = asyncio.run(main())
+            wall_s = time.monotonic() - t0
+            after = sitl.vehicle_state()
+            if on_stand_in is not None:
+                on_stand_in(sitl)
+            flights.append(Flight(result, read_log(result.log_path), after, wall_s))
+    return flights
+
+
+def stand_in_param(sitl: SitlThread, name: str) -> float:
+    """A parameter of the stand-in, read on its own loop."""
+    return float(sitl._call(lambda: sitl.autopilot.params.get(name)))

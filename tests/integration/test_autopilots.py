@@ -289,3 +289,26 @@ def test_a_health_wait_that_times_out_names_what_never_arrived(
     assert "no GLOBAL_POSITION_INT received from the autopilot" in reason
     assert "no HEARTBEAT" not in reason and "no SYS_STATUS" not in reason  # those came
     assert not flight.after.armed
+
+
+def test_the_vertical_fence_brings_a_sunk_vehicle_back_to_mission_height(
+    qball: Config, tmp_path: Path
+) -> None:
+    """Setpoints dropped for a moment: PX4 falls back to POSCTL and, with no stick input,
+    sinks; once OFFBOARD is back the vertical fence holds the search until the vehicle is
+    at mission height again."""
+
+    async def drop(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "drop_setpoints", duration_s=10.0)  # POSCTL after 1 s, 9 s
+
+    cfg = short(qball, 3, failsafe={"resume_after_pilot": True})
+    # sinks 0.05 m/s in POSCTL (0.45 m) and climbs back as slowly, so the 1 Hz heartbeat
+    # (5 s simulated at 5x) shows OFFBOARD again before it is back at mission height
+    sitl_cfg = cfg.with_overrides(sitl={"failsafe_sink_mps": 0.05, "vertical_speed_mps": 0.05})
+    flight = fly(cfg, tmp_path, during=drop, sitl_cfg=sitl_cfg)
+    height = flight.failsafes("height")
+    assert [f["action"] for f in height] == ["return_to_height", "resume"], height
+    assert height[0]["height_m"] < qball.arena.altitude_m - cfg.failsafe.height_tolerance_m
+    assert flight.summary["status"] == "completed"
+    assert landed(flight)

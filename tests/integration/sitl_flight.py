@@ -87,10 +87,12 @@ def fly(
     during: During | None = None,
     handle_signals: bool = False,
     notifier: Any = None,
+    setup: Callable[[MissionRunner], None] | None = None,
     sitl_cfg: Config | None = None,
     **sitl_options: Any,
 ) -> Flight:
-    """One whole flight against a fresh stand-in; see the module docstring.
+    """One whole flight against a fresh stand-in; see the module docstring. ``setup``
+    sees the runner before it starts (e.g. to swap in a broken background task).
 
     ``sitl_options`` go to ``SitlOptions`` (``autopilot="ardupilot"``, ``height_bias_m``,
     ...); ``sitl_cfg`` is the stand-in's own config when it differs from the app's (e.g. an
@@ -104,6 +106,7 @@ def fly(
         during=during,
         handle_signals=handle_signals,
         notifier=notifier,
+        setup=setup,
         sitl_cfg=sitl_cfg,
         **sitl_options,
     )
@@ -120,6 +123,7 @@ def fly_in_a_row(
     during: During | None = None,
     handle_signals: bool = False,
     notifier: Any = None,
+    setup: Callable[[MissionRunner], None] | None = None,
     sitl_cfg: Config | None = None,
     on_stand_in: Callable[[SitlThread], None] | None = None,
     **sitl_options: Any,
@@ -146,13 +150,19 @@ def fly_in_a_row(
 
             async def main() -> FlightResult:
                 runners: list[MissionRunner] = []
+
+                def on_runner(runner: MissionRunner) -> None:
+                    if setup is not None:
+                        setup(runner)
+                    runners.append(runner)
+
                 flight = asyncio.ensure_future(
                     fly_mission(
                         flight_cfg,
                         log_dir=log_dir,
                         scenario_name=scenario,
                         handle_signals=handle_signals,
-                        on_runner=runners.append,
+                        on_runner=on_runner,
                         notifier=notifier,
                     )
                 )

@@ -20,7 +20,7 @@ class SitlOptions:
     ``SitlOptions.from_config(cfg, port=..., ...)`` takes the ``[sitl]`` section and
     overrides; the bare constructor gives the same defaults as SitlConfig.
 
-    The flavour and the real autopilots' habits (docs/benchmarks/sitl.md, "Flavours"):
+    The flavour and the real autopilots' habits (docs/MAVLINK.md, "Stand-in flavours"):
 
     * ``autopilot``: "px4" (PX4 SIH-like, the default) or "ardupilot" (ArduCopter 4.6-like:
       its heartbeat and custom modes, GUIDED's rules, the SRn_* stream-rate rule);

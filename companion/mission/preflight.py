@@ -21,6 +21,8 @@ parameters the mission changed.
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
 import math
 from collections.abc import Callable
@@ -36,6 +38,8 @@ from companion.vehicle.base import Vehicle
 log = logging.getLogger(__name__)
 
 Event = Callable[..., None]
+
+DISARM_WAIT_S = 5.0  # wall: PX4 disarms 2 s after landing by itself (COM_DISARM_LAND)
 
 
 def accuracy_needed_m(cfg: Config) -> float:
@@ -141,6 +145,11 @@ class Preflight:
         """FINISH: a mode to arm from again (on the ground), then the parameters back."""
         details: dict[str, Any] = {}
         if on_ground:
+            # PX4 takes up its intended mode again when it disarms: HOLD only after that.
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(DISARM_WAIT_S):
+                    while self.vehicle.state.armed:
+                        await asyncio.sleep(0.05)
             try:
                 details["mode"] = await self.vehicle.ready_to_arm_again()
             except VehicleError as exc:

@@ -54,7 +54,7 @@ T = TypeVar("T")
 
 SensorFactory = Callable[[object], tuple[GasSensor, WindSensor]]
 
-ARM_SHOW_S = 3.0  # wall: the armed state shows in a heartbeat (1 Hz) within this
+ARM_SHOW_S = 5.0  # wall: the armed state shows in a heartbeat (1 Hz) well within this
 
 
 class Notifier(Protocol):
@@ -324,7 +324,8 @@ class MissionRunner:
         while not (s.height_m >= height_m - tolerance_m and s.off_the_ground):
             await self._step()
             armed_seen = armed_seen or s.armed
-            if not s.armed and (armed_seen or time.monotonic() - arm_wall_s > ARM_SHOW_S):
+            never_armed = time.monotonic() - arm_wall_s > ARM_SHOW_S and s.landed_state == ON_GROUND
+            if not s.armed and (armed_seen or never_armed):
                 self.control.airborne = False
                 self._failsafe(
                     "takeoff", "disarmed", height_m=s.height_m, landed_state=s.landed_state

@@ -23,12 +23,14 @@ T = TypeVar("T")
 class StopRequests:
     def __init__(self) -> None:
         self.request: tuple[str, bool] | None = None  # (reason, emergency)
+        self.source = "signal"  # who asked: "signal", or "background" (a failed task)
         self._event = asyncio.Event()
 
-    def request_stop(self, reason: str, *, emergency: bool = False) -> None:
+    def request_stop(self, reason: str, *, emergency: bool = False, source: str = "signal") -> None:
         """A graceful stop, or an emergency one (which wins over a graceful one)."""
         if self.request is None or (emergency and not self.request[1]):
             self.request = (reason, emergency)
+            self.source = source
         self._event.set()
 
     async def race(self, aw: Coroutine[Any, Any, T], on_stop: Callable[[], Ending]) -> T:

@@ -15,8 +15,10 @@ Samples are taken whenever the gas sensor has a fresh reading (``sampling.py``).
 
 A failsafe, a signal (SIGUSR1 emergency stop: hold, land; SIGTERM/SIGINT graceful stop:
 finish, then hold or land per ``on_signal``) or a refused command (``command_retries``
-retries, then a clean abort) jumps to FINISH. However the flight ends, FINISH logs the
-estimate and the map and the summary is written last.
+retries, then a clean abort) jumps to FINISH. So does a background task that fails (it
+never fails the TaskGroup, which would cancel the flight half-way: ``_keep_running``) and
+a cancellation of the flight task from outside (it lands first). However the flight
+ends, FINISH logs the estimate and the map and the summary is written last.
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ from companion.vehicle.state import ON_GROUND, VehicleState
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
+
+BACKGROUND_RESTART_S = 1.0  # wall: a failed background task runs again after this
 
 SensorFactory = Callable[[object], tuple[GasSensor, WindSensor]]
 
@@ -159,8 +163,8 @@ class MissionRunner:
         try:
             async with asyncio.TaskGroup() as tg:
                 background = [
-                    tg.create_task(self.loop_lag.run()),
-                    tg.create_task(self._watchdog_loop()),
+                    tg.create_task(self._keep_running("loop_lag", self.loop_lag.run)),
+                    tg.create_task(self._keep_running("watchdog", self._watchdog_loop)),
                 ]
                 try:
                     ending = await self._fly(tg, background)
@@ -171,7 +175,7 @@ class MissionRunner:
             await self._stop_sensors()
             if self.notifier is not None:
                 self.notifier.stopping()
-            summary = self._write_summary(ending)
+            summary = self._write_summary(self.ending or ending)
         return summary
 
     async def _fly(self, tg: asyncio.TaskGroup, background: list[asyncio.Task[None]]) -> Ending:
@@ -200,7 +204,36 @@ class MissionRunner:
             self._event("error", message=repr(exc), kind=type(exc).__name__)
             on_ground_or_land = EndAction.LAND if self.control.airborne else EndAction.DISARM
             ending = Ending(Status.FAILED, f"error: {exc!r}", on_ground_or_land)
+        except asyncio.CancelledError:
+            await self._land_before_cancelling()
+            raise
         return await self._finish(ending)
+
+    async def _land_before_cancelling(self) -> None:
+        """The flight task was cancelled from outside (a caller's timeout, the loop shutting
+        down): land first (or disarm on the ground), then let the cancellation go on."""
+        log.warning("flight cancelled in %s: ending it before the cancellation", self.phase.value)
+        self._event("error", message="flight task cancelled", kind="CancelledError")
+        action = EndAction.LAND if self.control.airborne else EndAction.DISARM
+        self.ending = await self._finish(Ending(Status.ABORTED, "cancelled", action))
+
+    async def _keep_running(self, name: str, run: Callable[[], Awaitable[None]]) -> None:
+        """Run one background task of the flight's TaskGroup; it never fails the group.
+
+        A failure would make the TaskGroup cancel the flight (and the telemetry) half-way,
+        skipping the landing. Instead it is logged, the flight ends with a landing (an
+        emergency stop, ``<name>_failed``) and the task runs again, so that telemetry
+        confirms the landing and systemd's watchdog keeps being fed."""
+        while True:
+            try:
+                await run()
+                return
+            except Exception as exc:
+                log.exception("background task %s failed", name)
+                with contextlib.suppress(ValueError):  # the log may be closed at shutdown
+                    self._event("error", message=repr(exc), kind=type(exc).__name__, task=name)
+                self.stops.request_stop(f"{name}_failed", emergency=True, source="background")
+            await asyncio.sleep(BACKGROUND_RESTART_S)
 
     async def _race(self, aw: Coroutine[Any, Any, T]) -> T:
         return await self.stops.race(aw, self._signal_ending)
@@ -222,7 +255,9 @@ class MissionRunner:
     async def _connect(self, tg: asyncio.TaskGroup, background: list[asyncio.Task[None]]) -> None:
         self._set_phase(Phase.CONNECT)
         await self._race(self.vehicle.connect())
-        background.append(tg.create_task(self.vehicle.run_telemetry()))
+        background.append(
+            tg.create_task(self._keep_running("telemetry", self.vehicle.run_telemetry))
+        )
         self._set_phase(Phase.PREFLIGHT)
         timeout_s = self.cfg.vehicle.health_timeout_s
         await self._race(self.vehicle.wait_healthy(timeout_s))
@@ -431,7 +466,10 @@ class MissionRunner:
         reason, emergency = self.stops.request
         airborne = self.control.airborne
         if emergency:
-            self._failsafe("signal", "emergency_stop", signal=reason)
+            if self.stops.source == "signal":
+                self._failsafe("signal", "emergency_stop", signal=reason)
+            else:
+                self._failsafe(self.stops.source, "land", reason=reason)
             action = EndAction.LAND if airborne else EndAction.DISARM
         else:
             on_signal = self.cfg.failsafe.on_signal
@@ -454,12 +492,8 @@ class MissionRunner:
     # ------------------------------------------------------------------ FINISH, LAND, HOLD
 
     async def _finish(self, ending: Ending) -> Ending:
-        if self.seeker.phase != "done":
-            self.seeker.request_stop(ending.reason)
-        self.seeker.flush_map()
         self._set_phase(Phase.FINISH)
-        self._write_estimate(self._t())
-        self._write_map()
+        self._record_the_result(ending.reason)
         self.ending = ending
         if ending.action is EndAction.LAND:
             self._set_phase(Phase.LAND)
@@ -474,6 +508,18 @@ class MissionRunner:
                 await self.vehicle.disarm()
         self.ending = ending
         return ending
+
+    def _record_the_result(self, reason: str) -> None:
+        """The final estimate and map into the log; a failure here never skips the landing."""
+        try:
+            if self.seeker.phase != "done":
+                self.seeker.request_stop(reason)
+            self.seeker.flush_map()
+            self._write_estimate(self._t())
+            self._write_map()
+        except Exception as exc:
+            log.exception("cannot record the final estimate and map")
+            self._event("error", message=repr(exc), kind=type(exc).__name__, phase="finish")
 
     async def _land(self) -> bool:
         """Land, wait for the ground, disarm; False if it could not be confirmed."""

@@ -87,8 +87,10 @@ def fly(
     during: During | None = None,
     handle_signals: bool = False,
     notifier: Any = None,
+    setup: Callable[[MissionRunner], None] | None = None,
 ) -> Flight:
-    """One whole flight against a fresh stand-in; see the module docstring."""
+    """One whole flight against a fresh stand-in; see the module docstring. ``setup``
+    sees the runner before it starts (e.g. to swap in a broken background task)."""
     route_mavsdk_logs()  # mavsdk's C++ lines into logging, not onto stderr
     world = make_scenario(cfg, scenario)
     opts = SitlOptions.from_config(
@@ -104,6 +106,11 @@ def fly(
         flight_cfg = cfg.with_overrides(vehicle={"connection_url": sitl.client_url})
         runners: list[MissionRunner] = []
 
+        def on_runner(runner: MissionRunner) -> None:
+            if setup is not None:
+                setup(runner)
+            runners.append(runner)
+
         async def main() -> FlightResult:
             flight = asyncio.ensure_future(
                 fly_mission(
@@ -111,7 +118,7 @@ def fly(
                     log_dir=log_dir,
                     scenario_name=scenario,
                     handle_signals=handle_signals,
-                    on_runner=runners.append,
+                    on_runner=on_runner,
                     notifier=notifier,
                 )
             )

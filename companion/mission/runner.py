@@ -38,6 +38,7 @@ from companion.mission.carrot import step_towards
 from companion.mission.clock import MissionClock
 from companion.mission.commanding import StopRequests, with_retries
 from companion.mission.control import Control
+from companion.mission.landing import LANDED, Leaving
 from companion.mission.loop_lag import LoopLagMonitor
 from companion.mission.phases import EndAction, Ending, EndMission, Phase, Status
 from companion.mission.sampling import Sampler
@@ -47,7 +48,7 @@ from companion.seeker import Seeker
 from companion.sensors.base import GasSensor, WindSensor
 from companion.summary import MissionMetrics, estimate_record, map_record, summary_record
 from companion.vehicle.base import Vehicle
-from companion.vehicle.state import ON_GROUND, VehicleState
+from companion.vehicle.state import VehicleState
 
 log = logging.getLogger(__name__)
 
@@ -104,6 +105,7 @@ class MissionRunner:
         self.gas: GasSensor | None = None
         self.wind: WindSensor | None = None
         self.ending: Ending | None = None
+        self.landing: str | None = None  # how the vehicle was left (mission/landing.py)
         self.scenario_record: dict[str, Any] | None = None  # the simulated truth, if any
         self._progress_wall_s = time.monotonic()
         self._wall_start_s = time.monotonic()
@@ -495,14 +497,17 @@ class MissionRunner:
         self._set_phase(Phase.FINISH)
         self._record_the_result(ending.reason)
         self.ending = ending
+        if ending.action is EndAction.HOLD:
+            self._set_phase(Phase.HOLD)
+            if not await self._leaving().hold():
+                reason = f"{ending.reason}; hold not confirmed"
+                ending = Ending(ending.status, reason, EndAction.LAND)
         if ending.action is EndAction.LAND:
             self._set_phase(Phase.LAND)
-            if not await self._land():
+            self.landing = await self._leaving().land()
+            if self.landing != LANDED:
                 status = Status.ABORTED if ending.status is Status.DONE else ending.status
-                ending = Ending(status, f"{ending.reason}; landing not confirmed", ending.action)
-        elif ending.action is EndAction.HOLD:
-            self._set_phase(Phase.HOLD)
-            await self._hold()
+                ending = Ending(status, f"{ending.reason}; {self.landing}", ending.action)
         elif ending.action is EndAction.DISARM and self.state.armed:
             with contextlib.suppress(VehicleError):
                 await self.vehicle.disarm()
@@ -521,45 +526,14 @@ class MissionRunner:
             log.exception("cannot record the final estimate and map")
             self._event("error", message=repr(exc), kind=type(exc).__name__, phase="finish")
 
-    async def _land(self) -> bool:
-        """Land, wait for the ground, disarm; False if it could not be confirmed."""
-        vc = self.cfg.vehicle
-        for attempt in range(1, vc.command_retries + 2):
-            try:
-                await self.vehicle.land()
-                break
-            except VehicleError as exc:
-                self._event("command_failed", command="land", attempt=attempt, error=str(exc))
-                await asyncio.sleep(vc.command_retry_interval_s)
-        else:
-            return False
-        self.control.offboard_engaged = False
-        deadline_s = self._t() + vc.land_timeout_s
-        wall_deadline_s = time.monotonic() + vc.land_timeout_s
-        while not (self.state.landed_state == ON_GROUND and not self.state.in_air):
-            await asyncio.sleep(0.05)
+    def _leaving(self) -> Leaving:
+        def progress() -> None:
             self._progress_wall_s = time.monotonic()
-            if self._t() > deadline_s or time.monotonic() > wall_deadline_s:
-                self._event("land_timeout", height_m=self.state.height_m)
-                return False
-        self._event("landed", x=self.state.x_m, y=self.state.y_m)
-        if self.state.armed:
-            try:
-                await self.vehicle.disarm()
-            except VehicleError as exc:  # PX4 auto-disarms after landing anyway
-                self._event("command_failed", command="disarm", error=str(exc))
-        self.control.airborne = False
-        return True
 
-    async def _hold(self) -> None:
-        try:
-            if self.control.offboard_engaged:
-                await self.vehicle.stop_offboard()  # mavsdk switches to HOLD
-            else:
-                await self.vehicle.hold()
-        except VehicleError as exc:
-            self._event("command_failed", command="hold", error=str(exc))
-        self.control.offboard_engaged = False
+        return Leaving(
+            self.vehicle, self.cfg.vehicle, self.control, self._t, self._failsafe, self._event,
+            progress,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ summary
 
@@ -571,6 +545,7 @@ class MissionRunner:
             stop_reason=ending.reason,
             seeker_stop_reason=self.seeker.stop_reason,
             end_action=ending.action.value,
+            landing=self.landing,
             failsafes=list(self.failsafes),
             mission_time_s=self._t(),
             wall_time_s=time.monotonic() - self._wall_start_s,

@@ -317,6 +317,10 @@ class MavsdkVehicle:
     async def hold(self) -> None:
         await self._call("hold", self._act.hold, COMMAND_TIMEOUT_S)
 
+    async def return_to_launch(self) -> None:
+        """The autopilot's own RTL: it flies home and lands there by itself."""
+        await self._call("return_to_launch", self._act.return_to_launch, COMMAND_TIMEOUT_S)
+
     def _ned_setpoint(self, x_m: float, y_m: float, height_m: float) -> PositionNedYaw:
         north_m, east_m = arena_to_ned(self._arena, x_m, y_m)
         return PositionNedYaw(north_m, east_m, -height_m, self.yaw_deg)

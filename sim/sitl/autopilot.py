@@ -252,7 +252,8 @@ class SitlAutopilot:
         """Apply a fault now (call on the stand-in's loop; SitlThread.inject does that).
 
         ``cut`` / ``drop_setpoints`` (duration_s), ``loss`` (percent), ``latency`` (ms),
-        ``battery_low``, ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` (n, default 1),
+        ``battery_low``, ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` / ``reject_land``
+        / ``reject_rtl`` (n, default 1),
         ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` (duration_s, default
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
         default "POSCTL"), ``clear`` (end every live fault).
@@ -278,7 +279,7 @@ class SitlAutopilot:
             self.commander.force_low_battery()
         elif fault == "drain":
             f.drain = self.battery.drain_factor = float(kw["factor"])
-        elif fault in ("reject_offboard", "reject_arm"):
+        elif fault in ("reject_offboard", "reject_arm", "reject_land", "reject_rtl"):
             setattr(f, fault, getattr(f, fault) + int(kw.get("n", 1)))
         elif fault in _WINDOW_FAULTS:
             getattr(f, fault).append(Window(now, duration))

@@ -218,6 +218,8 @@ class Commander:
         return MAV_RESULT_ACCEPTED
 
     def request_land(self) -> int:
+        if self.faults.take_rejection("land"):
+            return self._deny("Landing denied: injected fault")
         if self.mode is not Px4Mode.LAND:
             self._hold = self._estimate()
             self._set_mode(Px4Mode.LAND)
@@ -226,6 +228,8 @@ class Commander:
         return MAV_RESULT_ACCEPTED
 
     def request_rtl(self) -> int:
+        if self.faults.take_rejection("rtl"):
+            return self._deny("Return denied: injected fault")
         if not self.armed or not self.airborne:
             return self._deny("Return denied: not in air")
         if self.mode is not Px4Mode.RETURN_TO_LAUNCH:

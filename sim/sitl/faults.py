@@ -224,6 +224,8 @@ class FaultState:
     drain: float = 1.0
     reject_offboard: int = 0
     reject_arm: int = 0
+    reject_land: int = 0  # live only (inject): the next n land / RTL requests are refused
+    reject_rtl: int = 0
 
     @classmethod
     def from_spec(cls, spec: FaultSpec) -> FaultState:
@@ -269,11 +271,10 @@ class FaultState:
         return due
 
     def take_rejection(self, kind: str) -> bool:
-        """Consume one queued rejection of ``kind`` ("offboard" or "arm")."""
-        if kind == "offboard" and self.reject_offboard > 0:
-            self.reject_offboard -= 1
-            return True
-        if kind == "arm" and self.reject_arm > 0:
-            self.reject_arm -= 1
+        """Consume one queued rejection of ``kind`` ("offboard", "arm", "land" or "rtl")."""
+        name = f"reject_{kind}"
+        left = getattr(self, name, 0)
+        if left > 0:
+            setattr(self, name, left - 1)
             return True
         return False

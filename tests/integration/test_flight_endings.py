@@ -1,6 +1,6 @@
 """Every way out of a flight in the air ends landed (or holding), commanded and confirmed:
-a background task that fails, the flight task cancelled from outside (real mavsdk, the
-stand-in at 5x)."""
+a background task that fails, the flight task cancelled from outside, a landing the
+autopilot refuses (real mavsdk, the stand-in at 5x)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,14 @@ from companion.mission.runner import MissionRunner
 from companion.vehicle.mavsdk_logs import route_mavsdk_logs
 from sim.scenarios import make_scenario
 from sim.sitl import SitlOptions, SitlThread
-from tests.integration.sitl_flight import SPEED_FACTOR, fly, free_udp_port, wait_for, wait_phase
+from tests.integration.sitl_flight import (
+    SPEED_FACTOR,
+    fly,
+    free_udp_port,
+    inject,
+    wait_for,
+    wait_phase,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -113,3 +120,39 @@ def test_a_flight_cancelled_from_outside_lands_before_the_cancellation_goes_on(
     assert summary["stop_reason"] == "cancelled"
     assert summary["end_action"] == "land"
     assert "landed" in [r["name"] for r in records if r["type"] == "event"]
+
+
+async def refuse_at_survey(runner: MissionRunner, sitl: SitlThread, *faults: str) -> None:
+    await wait_phase(runner, Phase.SURVEY)
+    for fault in faults:
+        await inject(sitl, fault, n=50)
+
+
+def test_a_refused_landing_escalates_to_the_autopilots_return_to_launch(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def refuse_land(runner: MissionRunner, sitl: SitlThread) -> None:
+        await refuse_at_survey(runner, sitl, "reject_land")
+
+    flight = fly(short(qball, 2), tmp_path, during=refuse_land)
+    assert [r["action"] for r in flight.failsafes("landing")] == ["return_to_launch"]
+    assert flight.summary["landing"] == "landed_by_rtl"
+    assert flight.summary["stop_reason"].endswith("landed_by_rtl")
+    assert flight.summary["status"] == "aborted"  # it ended, but not the way it should
+    assert flight.after.landed_state == "ON_GROUND"
+    assert not flight.after.armed
+
+
+def test_land_and_rtl_refused_leave_the_vehicle_to_the_autopilot_as_the_summary_says(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def refuse_both(runner: MissionRunner, sitl: SitlThread) -> None:
+        await refuse_at_survey(runner, sitl, "reject_land", "reject_rtl")
+
+    flight = fly(short(qball, 2), tmp_path, during=refuse_both)
+    actions = [r["action"] for r in flight.failsafes("landing")]
+    assert actions == ["return_to_launch", "left_to_autopilot"]
+    assert flight.failsafes("landing")[-1]["outcome"] == "left_to_autopilot"
+    assert flight.summary["landing"] == "left_to_autopilot"
+    assert flight.summary["status"] == "aborted"
+    assert flight.after.armed  # still flying, in the autopilot's hands

@@ -44,7 +44,10 @@ log = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
+# Refusals worth a retry (CommandRejected). BUSY: mavsdk still has the same command in
+# flight (its own retries of an unanswered one); the next try normally goes through.
 _REJECTED = {
+    "BUSY",
     "COMMAND_DENIED",
     "COMMAND_DENIED_LANDED_STATE_UNKNOWN",
     "COMMAND_DENIED_NOT_LANDED",

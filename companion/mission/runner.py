@@ -519,6 +519,8 @@ class MissionRunner:
         try:
             if self.seeker.phase != "done":
                 self.seeker.request_stop(reason)
+            if self._survey_start_s is None:
+                return  # never searched: no estimate, no map (the prior's corner is not one)
             self.seeker.flush_map()
             self._write_estimate(self._t())
             self._write_map()
@@ -537,6 +539,14 @@ class MissionRunner:
 
     # ------------------------------------------------------------------ summary
 
+    def _unsearched_fields(self) -> dict[str, Any]:
+        """A flight that never began the search has no estimate, no error and no search
+        time (the map's prior would give the arena's corner and 0 s as if it had)."""
+        if self._survey_start_s is not None:
+            return {}
+        keys = ("estimate", "credible_50", "credible_90", "error_m", "success", "time_s")
+        return dict.fromkeys((*keys, "final_distance_m", "utility", "time_to_localize_s"))
+
     def _write_summary(self, ending: Ending) -> dict[str, Any]:
         rec = summary_record(
             self.seeker, self.metrics, self.state.battery_remaining, ending.status.value
@@ -554,6 +564,7 @@ class MissionRunner:
         # Mission time is one clock for every record and the summary (0 at CONNECT); the
         # search began at survey_start_s (the batch simulator's t = 0).
         rec["survey_start_s"] = self._survey_start_s
+        rec.update(self._unsearched_fields())
         if self.scenario_record is not None:
             rec.update(
                 scenario=self.scenario_record["name"],

@@ -156,3 +156,16 @@ def test_land_and_rtl_refused_leave_the_vehicle_to_the_autopilot_as_the_summary_
     assert flight.summary["landing"] == "left_to_autopilot"
     assert flight.summary["status"] == "aborted"
     assert flight.after.armed  # still flying, in the autopilot's hands
+
+
+def test_a_flight_that_never_searched_reports_no_estimate_error_or_search_time(
+    qball: Config, tmp_path: Path
+) -> None:
+    flight = fly(short(qball, 2), tmp_path, faults="reject_arm=50")
+    s = flight.summary
+    assert s["stop_reason"] == "arm_refused"
+    assert s["survey_start_s"] is None
+    for key in ("estimate", "error_m", "success", "time_s", "credible_50", "credible_90"):
+        assert s[key] is None, key
+    assert s["source"] is not None  # the scenario's truth is still known
+    assert not [r for r in flight.records if r["type"] in ("estimate", "map")]

@@ -105,7 +105,8 @@ class FailsafeFence:
 
 
 def below_reserve(battery_remaining: float, reserve: float) -> bool:
-    """At or below the reserve; an unknown (NaN) charge is not treated as low.
+    """At or below the reserve; an unknown (NaN) charge is not treated as low (the
+    supervisor's battery watch holds and then lands on it instead).
 
     "At" counts: autopilots report whole percent, and a battery that reads exactly the
     reserve has no margin left.

@@ -120,7 +120,7 @@ class MissionRunner:
 
     @property
     def paused(self) -> set[str]:
-        """Why the mission holds right now ("link", "pilot", "geofence", "sensor")."""
+        """Why the mission holds now ("link", "pilot", "geofence", "sensor", "battery")."""
         return self.control.paused
 
     @property

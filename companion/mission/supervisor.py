@@ -12,7 +12,9 @@ while a pilot flies, nothing is commanded.
 - mode: the autopilot left OFFBOARD (a pilot, or its own failsafe) → stop commanding;
   a mode change right after a short link gap is PX4's setpoint-loss fallback and is
   flown through; with ``resume_after_pilot`` go on once the pilot hands back (HOLD);
-- battery at or below the reserve → finish and land;
+- battery at or below the reserve → finish and land; its charge unknown (NaN: not
+  reported, or MAVLink's -1) → hold like a stale sensor; known again → go on; unknown for
+  ``sensor_timeout_s`` → finish and land (an unknown charge must not pass as a full one);
 - geofence: more than ``geofence_tolerance_m`` outside → fly back inside; still outside
   after ``outside_fence_hold_s`` → land;
 - gas sensor stale or NaN → hold; fresh again → go on; stale for ``sensor_timeout_s`` →
@@ -63,6 +65,7 @@ class FailsafeSupervisor:
         self.link_watch = Watch("link", fs.telemetry_resume_timeout_s)
         self.sensor_watch = Watch("sensor", fs.sensor_timeout_s)
         self.fence_watch = Watch("geofence", fs.outside_fence_hold_s)
+        self.battery_watch = Watch("battery", fs.sensor_timeout_s)
         self.gas: GasSensor | None = None  # set once the sensors run
         self._last_gap_wall_s = -math.inf  # last time telemetry paused for > LINK_GAP_S
         self._pilot_since_wall_s = 0.0
@@ -75,7 +78,7 @@ class FailsafeSupervisor:
             return  # no telemetry: nothing else can be judged
         if not await self._mode(wall):
             return  # hands off while the pilot flies
-        self._battery()
+        self._battery(now)
         await self._geofence(now)
         self._sensor(now)
 
@@ -141,12 +144,28 @@ class FailsafeSupervisor:
                 raise EndMission(Ending(Status.ABORTED, "left_offboard", EndAction.NONE))
         return "pilot" not in c.paused
 
-    def _battery(self) -> None:
+    def _battery(self, now: float) -> None:
         charge = self.vehicle.state.battery_remaining
         reserve = self.cfg.battery.reserve
+        if self.control.airborne:
+            self._battery_known(math.isfinite(charge), now)
         if self.control.airborne and below_reserve(charge, reserve):
             self.report("battery", "finish_and_land", battery=charge, reserve=reserve)
             raise EndMission(Ending(Status.ABORTED, "low_battery", EndAction.LAND))
+
+    def _battery_known(self, known: bool, now: float) -> None:
+        """An unknown charge is a sensor gone quiet: hold, then finish and land."""
+        c = self.control
+        edge = self.battery_watch.update(not known, now)
+        if edge is Edge.ENTERED:
+            c.paused.add("battery")
+            self.report("battery", "unknown_hold", timeout_s=self.battery_watch.timeout_s)
+        elif edge is Edge.CLEARED:
+            c.paused.discard("battery")
+            self.report("battery", "resume", battery=self.vehicle.state.battery_remaining)
+        elif edge is Edge.EXPIRED:
+            self.report("battery", "finish_and_land", unknown_s=self.battery_watch.bad_for_s(now))
+            raise EndMission(Ending(Status.ABORTED, "battery_unknown", EndAction.LAND))
 
     async def _geofence(self, now: float) -> None:
         s = self.vehicle.state

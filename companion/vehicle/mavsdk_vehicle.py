@@ -231,7 +231,9 @@ class MavsdkVehicle:
 
     def _on_battery(self, battery: Any) -> None:
         pct = float(battery.remaining_percent)
-        self.state.battery_remaining = pct / 100.0 if math.isfinite(pct) else math.nan
+        # MAVLink's battery_remaining -1 means "not estimated"; mavsdk passes it through.
+        known = math.isfinite(pct) and 0.0 <= pct <= 100.0
+        self.state.battery_remaining = pct / 100.0 if known else math.nan
 
     def _on_mode(self, mode: Any) -> None:
         if mode.name != self.state.flight_mode:

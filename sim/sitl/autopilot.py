@@ -48,7 +48,14 @@ from sim.uav import headwind_share
 log = logging.getLogger(__name__)
 
 _PHYSICS_STEP_S = 0.02  # simulated
-_WINDOW_FAULTS = ("drop_setpoints", "gas_nan", "gas_stuck", "gas_dropout", "wind_missing")
+_WINDOW_FAULTS = (
+    "drop_setpoints",
+    "gas_nan",
+    "gas_stuck",
+    "gas_dropout",
+    "wind_missing",
+    "battery_unknown",
+)
 _MAX_LOOP_SLEEP_S = 0.02  # wall
 _MOVING_MPS = 0.02  # below this ground speed the heading (and eq. 16) is undefined
 
@@ -254,7 +261,8 @@ class SitlAutopilot:
         ``cut`` / ``drop_setpoints`` (duration_s), ``loss`` (percent), ``latency`` (ms),
         ``battery_low``, ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` / ``reject_land``
         / ``reject_rtl`` (n, default 1),
-        ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` (duration_s, default
+        ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` / ``battery_unknown``
+        (duration_s, default
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
         default "POSCTL"), ``clear`` (end every live fault).
         """

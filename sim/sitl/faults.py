@@ -13,6 +13,7 @@ or ``D = inf`` = from T on, a bare key = the whole run):
     gas_stuck=20:5          the gas reading freezes at its last value
     gas_dropout=20:5        no gas message at all
     wind_missing[=T:D]      no WIND_COV
+    battery_unknown=T:D     the charge is reported unknown (battery_remaining -1)
     drain=3                 the battery drains 3x faster
     reject_offboard=2       the next 2 OFFBOARD mode requests get TEMPORARILY_REJECTED
     reject_arm=1            the next arm request gets TEMPORARILY_REJECTED
@@ -28,7 +29,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-_WINDOW_KEYS = ("cut", "drop_setpoints", "gas_nan", "gas_stuck", "gas_dropout", "wind_missing")
+_WINDOW_KEYS = (
+    "cut",
+    "drop_setpoints",
+    "gas_nan",
+    "gas_stuck",
+    "gas_dropout",
+    "wind_missing",
+    "battery_unknown",
+)
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,7 @@ class FaultSpec:
     gas_stuck: tuple[Window, ...] = ()
     gas_dropout: tuple[Window, ...] = ()
     wind_missing: tuple[Window, ...] = ()
+    battery_unknown: tuple[Window, ...] = ()
     drain: float = 1.0
     reject_offboard: int = 0
     reject_arm: int = 0
@@ -158,6 +168,7 @@ class FaultSpec:
             gas_stuck=self.gas_stuck + other.gas_stuck,
             gas_dropout=self.gas_dropout + other.gas_dropout,
             wind_missing=self.wind_missing + other.wind_missing,
+            battery_unknown=self.battery_unknown + other.battery_unknown,
             low_battery=self.low_battery + other.low_battery,
         )
 
@@ -219,6 +230,7 @@ class FaultState:
     gas_stuck: list[Window] = field(default_factory=list)
     gas_dropout: list[Window] = field(default_factory=list)
     wind_missing: list[Window] = field(default_factory=list)
+    battery_unknown: list[Window] = field(default_factory=list)
     pending_glitches: list[Glitch] = field(default_factory=list)
     pending_low_battery: list[float] = field(default_factory=list)
     drain: float = 1.0
@@ -238,6 +250,7 @@ class FaultState:
             gas_stuck=list(spec.gas_stuck),
             gas_dropout=list(spec.gas_dropout),
             wind_missing=list(spec.wind_missing),
+            battery_unknown=list(spec.battery_unknown),
             pending_glitches=sorted(spec.glitch, key=lambda g: g.t_s),
             pending_low_battery=sorted(spec.low_battery),
             drain=spec.drain,

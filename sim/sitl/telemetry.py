@@ -185,7 +185,7 @@ class TelemetryBuilder:
             250,
             _clamp(b.voltage_v * 1000, 0, 65534),
             _clamp(b.current_a * 100, -1, 32767),
-            _clamp(round(b.charge * 100), 0, 100),
+            self._remaining_percent(),
             0,
             0,
             0,
@@ -393,6 +393,13 @@ class TelemetryBuilder:
             self._usec(), amsl, amsl, -d, rel, -d, max(0.0, -float(self.dyn.position[2]))
         )
 
+    def _remaining_percent(self) -> int:
+        """battery_remaining: whole percent, or -1 (unknown) during a battery_unknown fault."""
+        faults = self.cmd.faults
+        if faults.active(faults.battery_unknown, self.clock.sim_s()):
+            return -1
+        return int(_clamp(round(self.battery.charge * 100), 0, 100))
+
     def _battery_status(self) -> Any:
         b = self.battery
         cell_mv = _clamp(b.cell_voltage_v * 1000, 0, 65534)
@@ -412,7 +419,7 @@ class TelemetryBuilder:
             _clamp(b.current_a * 100, -1, 32767),
             _clamp(b.consumed_mah, -1, 2**31 - 1),
             -1,
-            _clamp(round(b.charge * 100), 0, 100),
+            self._remaining_percent(),
             _clamp(b.time_remaining_s, 0, 2**31 - 1),
             charge_state,
             (0, 0, 0, 0),

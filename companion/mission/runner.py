@@ -39,6 +39,7 @@ from companion.mission.clock import MissionClock
 from companion.mission.commanding import StopRequests, with_retries
 from companion.mission.control import Control
 from companion.mission.landing import LANDED, Leaving
+from companion.mission.leg_timer import LegTimer
 from companion.mission.loop_lag import LoopLagMonitor
 from companion.mission.phases import EndAction, Ending, EndMission, Phase, Status
 from companion.mission.sampling import Sampler
@@ -388,12 +389,14 @@ class MissionRunner:
         if wp is None:
             return
         now = self._t()
-        last_t, wp_start_t, next_map_t = now, now, now + map_interval_s
+        last_t, next_map_t = now, now + map_interval_s
+        leg = LegTimer(now)  # the waypoint's deadline runs only while flying
         while True:
             await self._step()
             now = self._t()
             # A jump of mission time (a link gap) must not fling the carrot ahead.
             dt_s, last_t = min(max(0.0, now - last_t), 4.0 * self._tick_s), now
+            leg.tick(now, bool(c.paused))
             if c.paused:
                 continue  # the carrot stays put: the vehicle holds
             if self.sampler is not None:
@@ -407,7 +410,7 @@ class MissionRunner:
             if math.hypot(x - wp.x_m, y - wp.y_m) <= vc.acceptance_radius_m:
                 self._event("waypoint_reached", k=wp.k, x=x, y=y)
                 next_wp = self._next_waypoint()
-            elif now - wp_start_t > vc.waypoint_timeout_s:
+            elif leg.flown_s > vc.waypoint_timeout_s:
                 self._event("waypoint_timeout", k=wp.k, x=x, y=y)
                 next_wp = self._next_waypoint()
             elif self.seeker.wants_new_waypoint:  # the planner abandoned this waypoint
@@ -416,7 +419,8 @@ class MissionRunner:
             if next_wp is None:
                 return
             if isinstance(next_wp, Waypoint):
-                wp, wp_start_t = next_wp, now
+                wp = next_wp
+                leg.start(now)
                 next_map_t = now + map_interval_s  # _next_waypoint logged a map
             elif now >= next_map_t:
                 self._write_map()

@@ -47,3 +47,27 @@ def test_a_battery_charge_unknown_for_a_moment_pauses_and_the_mission_goes_on(
     flight = fly(short(qball, 2), tmp_path, during=blip)
     assert flight.actions("battery") == ["unknown_hold", "resume"]
     assert flight.summary["status"] == "completed"
+
+
+def test_a_waypoints_deadline_does_not_run_while_the_mission_is_paused(
+    qball: Config, tmp_path: Path
+) -> None:
+    async def drop(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY)
+        await inject(sitl, "gas_dropout", duration_s=20.0)  # a hold longer than the deadline
+
+    cfg = short(
+        qball,
+        2,
+        sensors={"gas": "mavlink"},
+        vehicle={"waypoint_timeout_s": 12.0},  # the first leg flies in about 3 s
+        failsafe={"sensor_timeout_s": 40.0},
+    )
+    flight = fly(cfg, tmp_path, during=drop)
+    holds = flight.failsafes("sensor")
+    assert [r["action"] for r in holds] == ["hold", "resume"]
+    assert holds[1]["t"] - holds[0]["t"] > cfg.vehicle.waypoint_timeout_s
+    events = [r["name"] for r in flight.records if r["type"] == "event"]
+    assert "waypoint_timeout" not in events
+    assert events.count("waypoint_reached") == 2
+    assert flight.summary["status"] == "completed"

@@ -4,7 +4,9 @@ A sample is taken whenever the gas sensor holds a reading newer than the last on
 at most ``sensors.sample_rate_hz`` (a reading is never used twice: the map would count
 one observation as two). Its position is where the vehicle was when the reading was
 taken (the track of recent positions, interpolated at the reading's time), not where it
-is when the sample is built a tick later. Stale and NaN readings never get here
+is when the sample is built a tick later, and its time is the reading's (``reading_t`` in
+the log), not the time it was taken from the sensor: the Seeker's release history and
+the map's puffs date from when the gas was measured. Stale and NaN readings never get here
 (``latest()`` refuses them). The Seeker's update runs on the event loop; its wall cost
 is measured per sample (p50/p99/max in the summary) because the flight's setpoints and
 failsafes share the loop.
@@ -92,18 +94,20 @@ class Sampler:
             return None
         self._last_gas_t_s = gas.t_s
         self._last_sample_t_s = now
-        at = self.track.at(min(gas.t_s, now))
+        reading_t = min(gas.t_s, now)  # the sample is the reading: its time and place
+        at = self.track.at(reading_t)
         if at is not None:
             x_m, y_m = at
-        sample = Sample(now, x_m, y_m, gas.value, wind.u_mps, wind.v_mps)
+        sample = Sample(reading_t, x_m, y_m, gas.value, wind.u_mps, wind.v_mps)
         started = time.perf_counter()
         detection = self.seeker.add_sample(sample)
         self._update_s.append(time.perf_counter() - started)
         self.metrics.on_sample(sample)
         est = self.seeker.estimate()
-        self.metrics.on_estimate(now, est.x_m, est.y_m)
+        self.metrics.on_estimate(reading_t, est.x_m, est.y_m)
         self._write(
             "sample",
+            reading_t=reading_t,
             x=x_m,
             y=y_m,
             reading=gas.value,

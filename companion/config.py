@@ -145,9 +145,23 @@ class SensorsConfig(_Model):
     stale_after_s: float = Field(2.0, gt=0.0, description="older readings never reach the map")
     constant_wind_u_mps: float = Field(0.0, description="wind = constant: along arena x")
     constant_wind_v_mps: float = Field(0.0, description="wind = constant: along arena y")
+    wind_frame: Literal["body-relative", "earth"] | None = Field(
+        None,
+        description="body-relative: rides the vehicle, measures wind minus its velocity (added"
+        " back at the reading's time); earth: true wind. None: body-relative for serial,"
+        " earth for virtual, mavlink (WIND_COV, the autopilot's estimate) and constant",
+    )
     mavlink: MavlinkSensorConfig = MavlinkSensorConfig()
     serial_gas: SerialPortConfig = SerialPortConfig()
     serial_wind: SerialPortConfig = SerialPortConfig(port="/dev/ttyUSB1", fields=(0, 1))
+
+    @property
+    def wind_body_relative(self) -> bool:
+        """True when the wind sensor measures the apparent wind (``wind_frame``, resolved)."""
+        frame = self.wind_frame
+        if frame is None:
+            frame = "body-relative" if self.wind == "serial" else "earth"
+        return frame == "body-relative"
 
 
 class EstimatorConfig(_Model):

@@ -20,6 +20,7 @@ from typing import Any
 
 from companion.config import Config
 from companion.flight_log import FlightLogWriter
+from companion.frames import ned_vector_to_arena
 from companion.mission.clock import MissionClock
 from companion.mission.loop_lag import LoopLagMonitor
 from companion.mission.runner import MissionRunner, Notifier
@@ -133,8 +134,14 @@ async def fly_mission(
         s = vehicle.state
         return (float(s.x_m), float(s.y_m)) if s.has_position else None
 
+    def velocity() -> tuple[float, float]:
+        s = vehicle.state
+        return ned_vector_to_arena(cfg.arena, s.vn_mps, s.ve_mps)
+
     def sensors(system: object) -> tuple[GasSensor, WindSensor]:
-        return build_sensors(cfg, clock=clock.now_s, position=position, world=world, system=system)
+        return build_sensors(
+            cfg, clock=clock.now_s, position=position, world=world, system=system, velocity=velocity
+        )
 
     with FlightLogWriter(path, cfg.logging.fsync_interval_s) as flight_log:
         runner = MissionRunner(

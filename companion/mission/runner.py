@@ -34,6 +34,7 @@ from typing import Any, Protocol, TypeVar
 from companion.config import Config
 from companion.errors import SensorError, VehicleError
 from companion.flight_log import FlightLogWriter
+from companion.frames import ned_vector_to_arena
 from companion.mission.carrot import step_towards
 from companion.mission.clock import MissionClock
 from companion.mission.commanding import StopRequests, with_retries
@@ -361,6 +362,10 @@ class MissionRunner:
             return float(s.x_m), float(s.y_m)
         return self.control.carrot
 
+    def _velocity(self) -> tuple[float, float]:
+        """The vehicle's horizontal velocity now, arena frame (NaN while unknown)."""
+        return ned_vector_to_arena(self.cfg.arena, self.state.vn_mps, self.state.ve_mps)
+
     async def _engage_offboard(self) -> None:
         """A fresh setpoint at the vehicle's position, then OFFBOARD (with retries)."""
         height_m = self._height_m
@@ -400,7 +405,7 @@ class MissionRunner:
             if c.paused:
                 continue  # the carrot stays put: the vehicle holds
             if self.sampler is not None:
-                self.sampler.maybe_sample(now, self.state.x_m, self.state.y_m)
+                self.sampler.maybe_sample(now, self.state.x_m, self.state.y_m, self._velocity())
             carrot = step_towards(c.carrot, (wp.x_m, wp.y_m), vc.max_speed_mps * dt_s)
             if carrot != c.carrot or self.vehicle.last_setpoint is None:
                 c.carrot = carrot

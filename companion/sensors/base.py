@@ -8,7 +8,9 @@ the estimator; they are counted in ``stats`` instead.
 
 Times are mission time in seconds (``t_s``): the autopilot's clock when flying, the
 simulator's clock in a simulation. Wind is in the arena frame (``u`` along x, ``v``
-along y, m/s), whatever frame the instrument reports in.
+along y, m/s), whatever frame the instrument reports in; as the instrument measures it:
+relative to the vehicle for an anemometer riding it (``sensors.wind_frame``), which the
+mission's sampler corrects to the wind over the ground.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any, Generic, Protocol, TypeVar
 
 Clock = Callable[[], float]  # the mission clock: seconds of mission time now
 Position = Callable[[], tuple[float, float] | None]  # the vehicle's arena (x, y) now, if known
+Velocity = Callable[[], tuple[float, float]]  # the vehicle's arena (vx, vy) now, NaN if unknown
 
 
 @dataclass(frozen=True, slots=True)

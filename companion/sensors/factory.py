@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from companion.config import Config, SerialPortConfig
 from companion.errors import ConfigError
-from companion.sensors.base import Clock, GasSensor, Position, WindSensor
+from companion.sensors.base import Clock, GasSensor, Position, Velocity, WindSensor
 from companion.sensors.constant import ConstantWindSensor
 from companion.sensors.virtual import SimulatedWorld, VirtualGasSensor, VirtualWindSensor
 
@@ -67,11 +67,16 @@ def build_wind_sensor(
     position: Position,
     world: SimulatedWorld | None = None,
     system: object | None = None,
+    velocity: Velocity | None = None,
 ) -> WindSensor:
-    """The wind sensor ``cfg.sensors.wind`` names (arena frame)."""
+    """The wind sensor ``cfg.sensors.wind`` names (arena frame). A virtual one given the
+    vehicle's ``velocity`` with ``wind_frame = "body-relative"`` reads as a mast
+    anemometer would (wind minus the vehicle's velocity)."""
     s = cfg.sensors
     if s.wind == "virtual":
-        return VirtualWindSensor(_need_world(world, "wind"), clock, position, s.sample_rate_hz)
+        apparent = velocity if s.wind_body_relative else None
+        world_ = _need_world(world, "wind")
+        return VirtualWindSensor(world_, clock, position, s.sample_rate_hz, apparent)
     if s.wind == "constant":
         return ConstantWindSensor(s.constant_wind_u_mps, s.constant_wind_v_mps)
     if s.wind == "mavlink":
@@ -92,13 +97,17 @@ def build_sensors(
     position: Position,
     world: SimulatedWorld | None = None,
     system: object | None = None,
+    velocity: Velocity | None = None,
 ) -> tuple[GasSensor, WindSensor]:
     """The (gas, wind) pair of the config; neither is started yet.
 
     ``clock()`` is mission time now (s); ``position()`` the vehicle's arena-frame
     (x, y) in m, or None while unknown; ``world`` the scenario's simulated world for
-    ``virtual``; ``system`` the connected ``mavsdk`` System for ``mavlink``.
+    ``virtual``; ``system`` the connected ``mavsdk`` System for ``mavlink``; ``velocity()``
+    the vehicle's arena-frame velocity (a virtual body-relative anemometer needs it).
     """
     gas = build_gas_sensor(cfg, clock=clock, position=position, world=world, system=system)
-    wind = build_wind_sensor(cfg, clock=clock, position=position, world=world, system=system)
+    wind = build_wind_sensor(
+        cfg, clock=clock, position=position, world=world, system=system, velocity=velocity
+    )
     return gas, wind

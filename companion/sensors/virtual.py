@@ -26,6 +26,7 @@ from companion.sensors.base import (
     Position,
     SensorStats,
     SensorTask,
+    Velocity,
     WindReading,
 )
 
@@ -159,17 +160,29 @@ class VirtualGasSensor(_VirtualSensor):
 
 
 class VirtualWindSensor(_VirtualSensor):
-    """Wind of a simulated world at the vehicle's real position (arena frame)."""
+    """Wind of a simulated world at the vehicle's real position (arena frame): the true
+    wind over the ground, or, given the vehicle's ``velocity``, what a mast anemometer
+    riding the vehicle reads (``sensors.wind_frame = "body-relative"``): wind minus the
+    vehicle's velocity, which the sampler adds back."""
 
     def __init__(
-        self, world: SimulatedWorld, clock: Clock, position: Position, sample_rate_hz: float
+        self,
+        world: SimulatedWorld,
+        clock: Clock,
+        position: Position,
+        sample_rate_hz: float,
+        velocity: Velocity | None = None,
     ) -> None:
         super().__init__(clock, position, sample_rate_hz)
         self._world = world
+        self._velocity = velocity
         self._held: LatestReading[WindReading] = LatestReading(self.stats)
 
     def _sample(self, x_m: float, y_m: float, t_s: float) -> None:
         u_mps, v_mps = self._world.wind(x_m, y_m, t_s)
+        if self._velocity is not None:  # an anemometer on the moving vehicle
+            vx_mps, vy_mps = self._velocity()
+            u_mps, v_mps = u_mps - vx_mps, v_mps - vy_mps
         self._held.offer(WindReading(t_s, float(u_mps), float(v_mps)))
 
     def latest(self, now_s: float, max_age_s: float) -> WindReading | None:

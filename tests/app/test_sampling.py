@@ -16,7 +16,7 @@ from companion.mission.sampling import Sampler
 from companion.samples import Sample
 from companion.seeker import Seeker, SeekerSettings, seeker_rng
 from companion.sensors.constant import ConstantWindSensor
-from companion.sensors.serial import SerialGasSensor
+from companion.sensors.serial import SerialGasSensor, SerialWindSensor
 from companion.summary import MissionMetrics
 
 
@@ -93,3 +93,63 @@ def test_a_sample_carries_the_time_of_its_reading_not_the_time_it_was_taken(
     assert sample.t_s == pytest.approx(10.0)
     assert records[-1]["type"] == "sample"
     assert records[-1]["reading_t"] == pytest.approx(10.0)
+
+
+def fly_past_a_mast_anemometer(cfg: Config, line: str) -> Sample | None:
+    """The vehicle flies along x at 1 m/s; the anemometer on it prints ``line``."""
+    gas_pty, wind_pty = Pty(), Pty()
+    clock = MissionTime()
+    gas = SerialGasSensor(SerialPortConfig(port=gas_pty.path, fields=(0,)), clock)
+    wind = SerialWindSensor(SerialPortConfig(port=wind_pty.path, fields=(0, 1)), clock, cfg.arena)
+    sampler = sampler_for(cfg, gas, wind, [])
+
+    async def main() -> Sample | None:
+        await gas.start()
+        await wind.start()
+        try:
+            for k in range(5):  # the track: 0.1 s apart, x growing at 1 m/s
+                clock.now_s = 20.0 + 0.1 * k
+                sampler.maybe_sample(clock.now_s, 0.5 + 0.1 * k, 1.0, (1.0, 0.0))
+            clock.now_s = 20.45
+            wind_pty.write(line)
+            gas_pty.write("0.2\n")
+            await until(lambda: gas.stats.accepted == 1 and wind.stats.accepted == 1)
+            clock.now_s = 20.5
+            return sampler.maybe_sample(clock.now_s, 1.0, 1.0, (1.0, 0.0))
+        finally:
+            await gas.stop()
+            await wind.stop()
+
+    try:
+        return asyncio.run(main())
+    finally:
+        gas_pty.close()
+        wind_pty.close()
+
+
+def test_a_mast_anemometer_reads_the_apparent_wind_and_the_sample_has_the_true_one(
+    qball: Config,
+) -> None:
+    cfg = qball.with_overrides(sensors={"wind": "serial"})  # body-relative unless told
+    assert cfg.sensors.wind_body_relative
+    true_u, true_v = 0.3, 0.2
+    sample = fly_past_a_mast_anemometer(cfg, f"{true_u - 1.0},{true_v - 0.0}\n")
+    assert sample is not None
+    assert (sample.wind_u_mps, sample.wind_v_mps) == pytest.approx((true_u, true_v))
+
+
+def test_an_anemometer_that_measures_earth_wind_is_taken_as_it_reads(qball: Config) -> None:
+    cfg = qball.with_overrides(sensors={"wind": "serial", "wind_frame": "earth"})
+    sample = fly_past_a_mast_anemometer(cfg, "0.3,0.2\n")
+    assert sample is not None
+    assert (sample.wind_u_mps, sample.wind_v_mps) == pytest.approx((0.3, 0.2))
+
+
+def test_the_sensor_types_default_frames() -> None:
+    """A serial anemometer rides the vehicle; the virtual sensor reads the world's (true)
+    wind, WIND_COV is the autopilot's estimate over the ground, a constant one is given."""
+    cfg = load_config(default_config_path())
+    kinds = ("serial", "virtual", "mavlink", "constant")
+    sensors = {k: cfg.with_overrides(sensors={"wind": k}).sensors for k in kinds}
+    relative = {k: s.wind_body_relative for k, s in sensors.items()}
+    assert relative == {"serial": True, "virtual": False, "mavlink": False, "constant": False}

@@ -57,6 +57,10 @@ log = logging.getLogger(__name__)
 T = TypeVar("T")
 
 BACKGROUND_RESTART_S = 1.0  # wall: a failed background task runs again after this
+# While a stop request lands the vehicle, systemd is asked for this much more time, renewed
+# every third of it as long as the flight loop makes progress (the unit's TimeoutStopSec
+# is shorter than the worst landing: retries, a second LAND, the autopilot's RTL).
+STOP_EXTEND_S = 30.0
 
 SensorFactory = Callable[[object], tuple[GasSensor, WindSensor]]
 
@@ -68,6 +72,7 @@ class Notifier(Protocol):
     def watchdog(self) -> None: ...
     def status(self, text: str) -> None: ...
     def stopping(self) -> None: ...
+    def extend_timeout(self, seconds: float) -> None: ...
     def watchdog_interval_s(self) -> float | None: ...
 
 
@@ -118,7 +123,11 @@ class MissionRunner:
 
     def request_stop(self, reason: str, *, emergency: bool = False) -> None:
         """From a signal handler: graceful (SIGTERM/SIGINT) or emergency (SIGUSR1) stop."""
+        first = self.stops.request is None
         self.stops.request_stop(reason, emergency=emergency)
+        if first and self.notifier is not None:  # systemd's stop timeout runs from now
+            self.notifier.stopping()
+            self.notifier.extend_timeout(STOP_EXTEND_S)
 
     @property
     def paused(self) -> set[str]:
@@ -169,6 +178,7 @@ class MissionRunner:
                 background = [
                     tg.create_task(self._keep_running("loop_lag", self.loop_lag.run)),
                     tg.create_task(self._keep_running("watchdog", self._watchdog_loop)),
+                    tg.create_task(self._keep_running("stop_timeout", self._stop_timeout_loop)),
                 ]
                 try:
                     ending = await self._fly(tg, background)
@@ -499,6 +509,17 @@ class MissionRunner:
             await asyncio.sleep(interval_s / 2.0)
             if time.monotonic() - self._progress_wall_s < interval_s:
                 self.notifier.watchdog()
+
+    async def _stop_timeout_loop(self) -> None:
+        """EXTEND_TIMEOUT_USEC while a stop request lands the vehicle, as the unit promises:
+        renewed every STOP_EXTEND_S / 3 as long as the flight loop makes progress."""
+        if self.notifier is None:
+            return
+        while True:
+            await asyncio.sleep(STOP_EXTEND_S / 3.0)
+            stuck_s = time.monotonic() - self._progress_wall_s
+            if self.stops.request is not None and stuck_s < STOP_EXTEND_S / 3.0:
+                self.notifier.extend_timeout(STOP_EXTEND_S)
 
     # ------------------------------------------------------------------ FINISH, LAND, HOLD
 

@@ -3,8 +3,16 @@
 Every record has ``t`` (mission time, s) and ``type``: ``config`` (first), ``phase``,
 ``sample``, ``waypoint``, ``estimate``, ``map``, ``failsafe``, ``event`` and last
 ``summary`` (DESIGN.md, "The flight log"). Lines are flushed as written and the file
-is fsync'd at most every ``fsync_interval_s`` (and on close), so a power cut loses at
-most that much.
+is fsync'd at most every ``fsync_interval_s`` (and after the summary, and on close), so
+a power cut loses at most that much.
+
+The file I/O runs in a thread of its own: ``write()`` checks and encodes the record on
+the caller's thread (the event loop) and queues the line; the thread writes, flushes
+and fsyncs, in order. A slow disk (an SD card's fsync can take hundreds of ms) then
+delays the log, never the loop's setpoints and failsafe checks
+(benchmarks/bench_log_lag.py). A write error is logged once and the rest of the log is
+dropped (``error``): losing the log must not stop a landing. ``close()`` waits for
+every queued line.
 
 The writer takes its clock from the caller (no clock here): ``fsync`` decisions use
 ``time.monotonic`` only, never the mission time.
@@ -13,8 +21,11 @@ The writer takes its clock from the caller (no clock here): ``fsync`` decisions 
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
+import queue
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -24,6 +35,8 @@ from typing import IO, Any
 import numpy as np
 
 from companion.errors import LogFormatError
+
+log = logging.getLogger(__name__)
 
 RECORD_TYPES = frozenset(
     {"config", "phase", "sample", "waypoint", "estimate", "map", "failsafe", "event", "summary"}
@@ -55,6 +68,10 @@ class FlightLogWriter:
         self._fsync_interval_s = fsync_interval_s
         self._last_fsync = time.monotonic()
         self.summary_written = False
+        self.error: OSError | None = None  # the first write error (the log stops there)
+        self._lines: queue.SimpleQueue[tuple[str, bool] | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._drain, name="flight-log", daemon=True)
+        self._thread.start()
 
     def write(self, record_type: str, t: float, **fields: Any) -> None:
         """Write one record ``{"t": t, "type": record_type, **fields}``."""
@@ -63,21 +80,55 @@ class FlightLogWriter:
         if self._fh is None:
             raise ValueError("flight log is closed")
         record = {"t": _jsonable(float(t)), "type": record_type, **_jsonable(fields)}
-        self._fh.write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
-        self._fh.flush()
+        line = json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n"
+        self._lines.put((line, record_type == "summary"))  # the summary is fsync'd at once
         if record_type == "summary":
             self.summary_written = True
-        now = time.monotonic()
-        if record_type == "summary" or now - self._last_fsync >= self._fsync_interval_s:
-            os.fsync(self._fh.fileno())
-            self._last_fsync = now
+
+    def _drain(self) -> None:
+        """The writer thread: every queued line, in order, until ``close()``'s None."""
+        while True:
+            item = self._lines.get()
+            if item is None:
+                self._write_lines([], durable=True)
+                return
+            batch = [item]
+            while True:  # whatever else is queued goes in the same write and flush
+                try:
+                    more = self._lines.get_nowait()
+                except queue.Empty:
+                    break
+                if more is None:
+                    self._write_lines(batch, durable=True)
+                    return
+                batch.append(more)
+            self._write_lines(batch, durable=any(sync for _, sync in batch))
+
+    def _write_lines(self, batch: list[tuple[str, bool]], *, durable: bool) -> None:
+        fh = self._fh
+        if fh is None or self.error is not None:
+            return
+        try:
+            fh.write("".join(line for line, _ in batch))
+            fh.flush()
+            now = time.monotonic()
+            if durable or now - self._last_fsync >= self._fsync_interval_s:
+                os.fsync(fh.fileno())
+                self._last_fsync = now
+        except OSError as exc:
+            self.error = exc
+            log.error(
+                "flight log %s: write failed (%s); the rest of the log is lost", self.path, exc
+            )
 
     def close(self) -> None:
-        if self._fh is not None:
-            self._fh.flush()
-            os.fsync(self._fh.fileno())
-            self._fh.close()
-            self._fh = None
+        """Write every queued line and fsync (in the writer thread, waited for), close."""
+        if self._fh is None:
+            return
+        self._lines.put(None)
+        self._thread.join()
+        fh, self._fh = self._fh, None
+        fh.close()
 
     def __enter__(self) -> FlightLogWriter:
         return self

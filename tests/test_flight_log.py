@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -90,3 +92,33 @@ def test_non_utf8_and_missing_files_are_clear(tmp_path: Path) -> None:
 def test_unknown_record_types_are_refused_by_the_writer(tmp_path: Path) -> None:
     with FlightLogWriter(tmp_path / "f.jsonl") as log, pytest.raises(ValueError):
         log.write("telemetry", 0.0)
+
+
+def test_writes_and_fsync_happen_off_the_callers_thread(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A slow disk must not stall the event loop: while an fsync hangs, write() returns."""
+    disk_free = threading.Event()
+    synced = threading.Event()
+    fsync_threads: list[str] = []
+    real_fsync = os.fsync
+
+    def stuck_fsync(fd: int) -> None:  # a disk that takes its time
+        fsync_threads.append(threading.current_thread().name)
+        disk_free.wait(5.0)
+        real_fsync(fd)
+        synced.set()
+
+    monkeypatch.setattr(os, "fsync", stuck_fsync)
+    path = tmp_path / "f.jsonl"
+    with FlightLogWriter(path, fsync_interval_s=0.0) as log:
+        log.write("config", 0.0, config={})
+        log.write("sample", 0.1, x=1.0, y=1.0, reading=0.2, detection=False)
+        returned_while_stuck = not synced.is_set()  # write() came back, the disk did not
+        log.write("event", 0.2, name="still_flying")
+        disk_free.set()
+        log.write("summary", 0.3, status="completed")
+    assert returned_while_stuck
+    assert fsync_threads
+    assert threading.current_thread().name not in fsync_threads
+    assert [r["type"] for r in read_log(path)] == ["config", "sample", "event", "summary"]

@@ -15,8 +15,10 @@ Samples are taken whenever the gas sensor has a fresh reading (``sampling.py``).
 
 A failsafe, a signal (SIGUSR1 emergency stop: hold, land; SIGTERM/SIGINT graceful stop:
 finish, then hold or land per ``on_signal``) or a refused command (``command_retries``
-retries, then a clean abort) jumps to FINISH. However the flight ends, FINISH logs the
-estimate and the map and the summary is written last.
+retries, then a clean abort) jumps to FINISH. So does a background task that fails (it
+never fails the TaskGroup, which would cancel the flight half-way: ``_keep_running``) and
+a cancellation of the flight task from outside (it lands first). However the flight
+ends, FINISH logs the estimate and the map and the summary is written last.
 """
 
 from __future__ import annotations
@@ -32,10 +34,13 @@ from typing import Any, Protocol, TypeVar
 from companion.config import Config
 from companion.errors import SensorError, VehicleError
 from companion.flight_log import FlightLogWriter
+from companion.frames import ned_vector_to_arena
 from companion.mission.carrot import step_towards
 from companion.mission.clock import MissionClock
 from companion.mission.commanding import StopRequests, with_retries
 from companion.mission.control import Control
+from companion.mission.landing import LANDED, Leaving
+from companion.mission.leg_timer import LegTimer
 from companion.mission.loop_lag import LoopLagMonitor
 from companion.mission.phases import EndAction, Ending, EndMission, Phase, Status
 from companion.mission.preflight import Preflight
@@ -46,11 +51,17 @@ from companion.seeker import Seeker
 from companion.sensors.base import GasSensor, WindSensor
 from companion.summary import MissionMetrics, estimate_record, map_record, summary_record
 from companion.vehicle.base import Vehicle
-from companion.vehicle.state import ON_GROUND, VehicleState
+from companion.vehicle.state import VehicleState
 
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
+
+BACKGROUND_RESTART_S = 1.0  # wall: a failed background task runs again after this
+# While a stop request lands the vehicle, systemd is asked for this much more time, renewed
+# every third of it as long as the flight loop makes progress (the unit's TimeoutStopSec
+# is shorter than the worst landing: retries, a second LAND, the autopilot's RTL).
+STOP_EXTEND_S = 30.0
 
 SensorFactory = Callable[[object], tuple[GasSensor, WindSensor]]
 
@@ -64,6 +75,7 @@ class Notifier(Protocol):
     def watchdog(self) -> None: ...
     def status(self, text: str) -> None: ...
     def stopping(self) -> None: ...
+    def extend_timeout(self, seconds: float) -> None: ...
     def watchdog_interval_s(self) -> float | None: ...
 
 
@@ -104,6 +116,7 @@ class MissionRunner:
         self.gas: GasSensor | None = None
         self.wind: WindSensor | None = None
         self.ending: Ending | None = None
+        self.landing: str | None = None  # how the vehicle was left (mission/landing.py)
         self.scenario_record: dict[str, Any] | None = None  # the simulated truth, if any
         self._progress_wall_s = time.monotonic()
         self._wall_start_s = time.monotonic()
@@ -114,11 +127,15 @@ class MissionRunner:
 
     def request_stop(self, reason: str, *, emergency: bool = False) -> None:
         """From a signal handler: graceful (SIGTERM/SIGINT) or emergency (SIGUSR1) stop."""
+        first = self.stops.request is None
         self.stops.request_stop(reason, emergency=emergency)
+        if first and self.notifier is not None:  # systemd's stop timeout runs from now
+            self.notifier.stopping()
+            self.notifier.extend_timeout(STOP_EXTEND_S)
 
     @property
     def paused(self) -> set[str]:
-        """Why the mission holds right now ("link", "pilot", "geofence", "sensor")."""
+        """Why the mission holds now ("link", "pilot", "geofence", "sensor", "battery")."""
         return self.control.paused
 
     @property
@@ -163,8 +180,9 @@ class MissionRunner:
         try:
             async with asyncio.TaskGroup() as tg:
                 background = [
-                    tg.create_task(self.loop_lag.run()),
-                    tg.create_task(self._watchdog_loop()),
+                    tg.create_task(self._keep_running("loop_lag", self.loop_lag.run)),
+                    tg.create_task(self._keep_running("watchdog", self._watchdog_loop)),
+                    tg.create_task(self._keep_running("stop_timeout", self._stop_timeout_loop)),
                 ]
                 try:
                     ending = await self._fly(tg, background)
@@ -175,7 +193,7 @@ class MissionRunner:
             await self._stop_sensors()
             if self.notifier is not None:
                 self.notifier.stopping()
-            summary = self._write_summary(ending)
+            summary = self._write_summary(self.ending or ending)
         return summary
 
     async def _fly(self, tg: asyncio.TaskGroup, background: list[asyncio.Task[None]]) -> Ending:
@@ -204,7 +222,36 @@ class MissionRunner:
             self._event("error", message=repr(exc), kind=type(exc).__name__)
             on_ground_or_land = EndAction.LAND if self.control.airborne else EndAction.DISARM
             ending = Ending(Status.FAILED, f"error: {exc!r}", on_ground_or_land)
+        except asyncio.CancelledError:
+            await self._land_before_cancelling()
+            raise
         return await self._finish(ending)
+
+    async def _land_before_cancelling(self) -> None:
+        """The flight task was cancelled from outside (a caller's timeout, the loop shutting
+        down): land first (or disarm on the ground), then let the cancellation go on."""
+        log.warning("flight cancelled in %s: ending it before the cancellation", self.phase.value)
+        self._event("error", message="flight task cancelled", kind="CancelledError")
+        action = EndAction.LAND if self.control.airborne else EndAction.DISARM
+        self.ending = await self._finish(Ending(Status.ABORTED, "cancelled", action))
+
+    async def _keep_running(self, name: str, run: Callable[[], Awaitable[None]]) -> None:
+        """Run one background task of the flight's TaskGroup; it never fails the group.
+
+        A failure would make the TaskGroup cancel the flight (and the telemetry) half-way,
+        skipping the landing. Instead it is logged, the flight ends with a landing (an
+        emergency stop, ``<name>_failed``) and the task runs again, so that telemetry
+        confirms the landing and systemd's watchdog keeps being fed."""
+        while True:
+            try:
+                await run()
+                return
+            except Exception as exc:
+                log.exception("background task %s failed", name)
+                with contextlib.suppress(ValueError):  # the log may be closed at shutdown
+                    self._event("error", message=repr(exc), kind=type(exc).__name__, task=name)
+                self.stops.request_stop(f"{name}_failed", emergency=True, source="background")
+            await asyncio.sleep(BACKGROUND_RESTART_S)
 
     async def _race(self, aw: Coroutine[Any, Any, T]) -> T:
         return await self.stops.race(aw, self._signal_ending)
@@ -226,7 +273,9 @@ class MissionRunner:
     async def _connect(self, tg: asyncio.TaskGroup, background: list[asyncio.Task[None]]) -> None:
         self._set_phase(Phase.CONNECT)
         await self._race(self.vehicle.connect())
-        background.append(tg.create_task(self.vehicle.run_telemetry()))
+        background.append(
+            tg.create_task(self._keep_running("telemetry", self.vehicle.run_telemetry))
+        )
         self._set_phase(Phase.PREFLIGHT)
         timeout_s = self.cfg.vehicle.health_timeout_s
         await self._race(self.vehicle.wait_healthy(timeout_s))
@@ -342,6 +391,10 @@ class MissionRunner:
             return float(s.x_m), float(s.y_m)
         return self.control.carrot
 
+    def _velocity(self) -> tuple[float, float]:
+        """The vehicle's horizontal velocity now, arena frame (NaN while unknown)."""
+        return ned_vector_to_arena(self.cfg.arena, self.state.vn_mps, self.state.ve_mps)
+
     async def _engage_offboard(self) -> None:
         """A fresh setpoint at the vehicle's position, then OFFBOARD (with retries)."""
         height_m = self._height_m
@@ -371,16 +424,18 @@ class MissionRunner:
         if wp is None:
             return
         now = self._t()
-        last_t, wp_start_t, next_map_t = now, now, now + map_interval_s
+        last_t, next_map_t = now, now + map_interval_s
+        leg = LegTimer(now)  # the waypoint's deadline runs only while flying
         while True:
             await self._step()
             now = self._t()
             # A jump of mission time (a link gap) must not fling the carrot ahead.
             dt_s, last_t = min(max(0.0, now - last_t), 4.0 * self._tick_s), now
+            leg.tick(now, bool(c.paused))
             if c.paused:
                 continue  # the carrot stays put: the vehicle holds
             if self.sampler is not None:
-                self.sampler.maybe_sample(now, self.state.x_m, self.state.y_m)
+                self.sampler.maybe_sample(now, self.state.x_m, self.state.y_m, self._velocity())
             carrot = step_towards(c.carrot, (wp.x_m, wp.y_m), vc.max_speed_mps * dt_s)
             if carrot != c.carrot or self.vehicle.last_setpoint is None:
                 c.carrot = carrot
@@ -390,7 +445,7 @@ class MissionRunner:
             if math.hypot(x - wp.x_m, y - wp.y_m) <= vc.acceptance_radius_m:
                 self._event("waypoint_reached", k=wp.k, x=x, y=y)
                 next_wp = self._next_waypoint()
-            elif now - wp_start_t > vc.waypoint_timeout_s:
+            elif leg.flown_s > vc.waypoint_timeout_s:
                 self._event("waypoint_timeout", k=wp.k, x=x, y=y)
                 next_wp = self._next_waypoint()
             elif self.seeker.wants_new_waypoint:  # the planner abandoned this waypoint
@@ -399,7 +454,8 @@ class MissionRunner:
             if next_wp is None:
                 return
             if isinstance(next_wp, Waypoint):
-                wp, wp_start_t = next_wp, now
+                wp = next_wp
+                leg.start(now)
                 next_map_t = now + map_interval_s  # _next_waypoint logged a map
             elif now >= next_map_t:
                 self._write_map()
@@ -451,7 +507,10 @@ class MissionRunner:
         reason, emergency = self.stops.request
         airborne = self.control.airborne
         if emergency:
-            self._failsafe("signal", "emergency_stop", signal=reason)
+            if self.stops.source == "signal":
+                self._failsafe("signal", "emergency_stop", signal=reason)
+            else:
+                self._failsafe(self.stops.source, "land", reason=reason)
             action = EndAction.LAND if airborne else EndAction.DISARM
         else:
             on_signal = self.cfg.failsafe.on_signal
@@ -471,24 +530,34 @@ class MissionRunner:
             if time.monotonic() - self._progress_wall_s < interval_s:
                 self.notifier.watchdog()
 
+    async def _stop_timeout_loop(self) -> None:
+        """EXTEND_TIMEOUT_USEC while a stop request lands the vehicle, as the unit promises:
+        renewed every STOP_EXTEND_S / 3 as long as the flight loop makes progress."""
+        if self.notifier is None:
+            return
+        while True:
+            await asyncio.sleep(STOP_EXTEND_S / 3.0)
+            stuck_s = time.monotonic() - self._progress_wall_s
+            if self.stops.request is not None and stuck_s < STOP_EXTEND_S / 3.0:
+                self.notifier.extend_timeout(STOP_EXTEND_S)
+
     # ------------------------------------------------------------------ FINISH, LAND, HOLD
 
     async def _finish(self, ending: Ending) -> Ending:
-        if self.seeker.phase != "done":
-            self.seeker.request_stop(ending.reason)
-        self.seeker.flush_map()
         self._set_phase(Phase.FINISH)
-        self._write_estimate(self._t())
-        self._write_map()
+        self._record_the_result(ending.reason)
         self.ending = ending
+        if ending.action is EndAction.HOLD:
+            self._set_phase(Phase.HOLD)
+            if not await self._leaving().hold():
+                reason = f"{ending.reason}; hold not confirmed"
+                ending = Ending(ending.status, reason, EndAction.LAND)
         if ending.action is EndAction.LAND:
             self._set_phase(Phase.LAND)
-            if not await self._land():
+            self.landing = await self._leaving().land()
+            if self.landing != LANDED:
                 status = Status.ABORTED if ending.status is Status.DONE else ending.status
-                ending = Ending(status, f"{ending.reason}; landing not confirmed", ending.action)
-        elif ending.action is EndAction.HOLD:
-            self._set_phase(Phase.HOLD)
-            await self._hold()
+                ending = Ending(status, f"{ending.reason}; {self.landing}", ending.action)
         elif ending.action is EndAction.DISARM and self.state.armed:
             with contextlib.suppress(VehicleError):
                 await self.vehicle.disarm()
@@ -496,47 +565,38 @@ class MissionRunner:
         self.ending = ending
         return ending
 
-    async def _land(self) -> bool:
-        """Land, wait for the ground, disarm; False if it could not be confirmed."""
-        vc = self.cfg.vehicle
-        for attempt in range(1, vc.command_retries + 2):
-            try:
-                await self.vehicle.land()
-                break
-            except VehicleError as exc:
-                self._event("command_failed", command="land", attempt=attempt, error=str(exc))
-                await asyncio.sleep(vc.command_retry_interval_s)
-        else:
-            return False
-        self.control.offboard_engaged = False
-        deadline_s = self._t() + vc.land_timeout_s
-        wall_deadline_s = time.monotonic() + vc.land_timeout_s
-        while not (self.state.landed_state == ON_GROUND and not self.state.in_air):
-            await asyncio.sleep(0.05)
-            self._progress_wall_s = time.monotonic()
-            if self._t() > deadline_s or time.monotonic() > wall_deadline_s:
-                self._event("land_timeout", height_m=self.state.height_m)
-                return False
-        self._event("landed", x=self.state.x_m, y=self.state.y_m)
-        if self.state.armed:
-            try:
-                await self.vehicle.disarm()
-            except VehicleError as exc:  # PX4 auto-disarms after landing anyway
-                self._event("command_failed", command="disarm", error=str(exc))
-        self.control.airborne = False
-        return True
-
-    async def _hold(self) -> None:
+    def _record_the_result(self, reason: str) -> None:
+        """The final estimate and map into the log; a failure here never skips the landing."""
         try:
-            if self.control.offboard_engaged:
-                await self.vehicle.stop_offboard()  # mavsdk switches to HOLD
-            else:
-                await self.vehicle.hold()
-        except VehicleError as exc:
-            self._event("command_failed", command="hold", error=str(exc))
-        self.control.offboard_engaged = False
+            if self.seeker.phase != "done":
+                self.seeker.request_stop(reason)
+            if self._survey_start_s is None:
+                return  # never searched: no estimate, no map (the prior's corner is not one)
+            self.seeker.flush_map()
+            self._write_estimate(self._t())
+            self._write_map()
+        except Exception as exc:
+            log.exception("cannot record the final estimate and map")
+            self._event("error", message=repr(exc), kind=type(exc).__name__, phase="finish")
+
+    def _leaving(self) -> Leaving:
+        def progress() -> None:
+            self._progress_wall_s = time.monotonic()
+
+        return Leaving(
+            self.vehicle, self.cfg.vehicle, self.control, self._t, self._failsafe, self._event,
+            progress,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ summary
+
+    def _unsearched_fields(self) -> dict[str, Any]:
+        """A flight that never began the search has no estimate, no error and no search
+        time (the map's prior would give the arena's corner and 0 s as if it had)."""
+        if self._survey_start_s is not None:
+            return {}
+        keys = ("estimate", "credible_50", "credible_90", "error_m", "success", "time_s")
+        return dict.fromkeys((*keys, "final_distance_m", "utility", "time_to_localize_s"))
 
     def _write_summary(self, ending: Ending) -> dict[str, Any]:
         rec = summary_record(
@@ -546,6 +606,7 @@ class MissionRunner:
             stop_reason=ending.reason,
             seeker_stop_reason=self.seeker.stop_reason,
             end_action=ending.action.value,
+            landing=self.landing,
             failsafes=list(self.failsafes),
             mission_time_s=self._t(),
             wall_time_s=time.monotonic() - self._wall_start_s,
@@ -554,6 +615,7 @@ class MissionRunner:
         # Mission time is one clock for every record and the summary (0 at CONNECT); the
         # search began at survey_start_s (the batch simulator's t = 0).
         rec["survey_start_s"] = self._survey_start_s
+        rec.update(self._unsearched_fields())
         if self.scenario_record is not None:
             rec.update(
                 scenario=self.scenario_record["name"],

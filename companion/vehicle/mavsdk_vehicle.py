@@ -60,7 +60,10 @@ log = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
+# Refusals worth a retry (CommandRejected). BUSY: mavsdk still has the same command in
+# flight (its own retries of an unanswered one); the next try normally goes through.
 _REJECTED = {
+    "BUSY",
     "COMMAND_DENIED",
     "COMMAND_DENIED_LANDED_STATE_UNKNOWN",
     "COMMAND_DENIED_NOT_LANDED",
@@ -420,7 +423,9 @@ class MavsdkVehicle:
 
     def _on_battery(self, battery: Any) -> None:
         pct = float(battery.remaining_percent)
-        self.state.battery_remaining = pct / 100.0 if math.isfinite(pct) else math.nan
+        # MAVLink's battery_remaining -1 means "not estimated"; mavsdk passes it through.
+        known = math.isfinite(pct) and 0.0 <= pct <= 100.0
+        self.state.battery_remaining = pct / 100.0 if known else math.nan
 
     def _on_mode(self, mode: Any) -> None:
         self._set_mode(mode.name)
@@ -524,6 +529,10 @@ class MavsdkVehicle:
 
     async def hold(self) -> None:
         await self._call("hold", self._act.hold, COMMAND_TIMEOUT_S)
+
+    async def return_to_launch(self) -> None:
+        """The autopilot's own RTL: it flies home and lands there by itself."""
+        await self._call("return_to_launch", self._act.return_to_launch, COMMAND_TIMEOUT_S)
 
     def _ned_setpoint(self, x_m: float, y_m: float, height_m: float) -> PositionNedYaw:
         """The NED setpoint; never one with a NaN (ArduCopter SITL dies of it: SIGFPE)."""

@@ -51,7 +51,7 @@ from companion.seeker import Seeker
 from companion.sensors.base import GasSensor, WindSensor
 from companion.summary import MissionMetrics, estimate_record, map_record, summary_record
 from companion.vehicle.base import Vehicle
-from companion.vehicle.state import VehicleState
+from companion.vehicle.state import ON_GROUND, VehicleState
 
 log = logging.getLogger(__name__)
 

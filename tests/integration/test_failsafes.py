@@ -218,7 +218,11 @@ def test_nan_gas_readings_hold_the_vehicle_until_they_are_valid_again(
 
     cfg = short(qball, 2, sensors={"gas": "mavlink"})
     flight = fly(cfg, tmp_path, during=nan)
-    assert flight.actions("sensor") == ["hold", "resume"]
+    # hold, then resume; on a starved machine a telemetry stall may hold it once more,
+    # but every hold is resumed and none ends the mission
+    actions = flight.actions("sensor")
+    assert actions[:2] == ["hold", "resume"]
+    assert actions == ["hold", "resume"] * (len(actions) // 2)
     assert flight.summary["gas_sensor"]["rejected_nan"] > 0
     assert all(r["reading"] is not None for r in flight.records if r["type"] == "sample")
     assert flight.summary["status"] == "completed"

@@ -244,6 +244,10 @@ def test_guided_takeoff_setpoints_brake_land_and_disarm(
             await c.action.arm()
             await c.action.takeoff()
             await c.wait_until(t.landed_state, lambda s: s == LandedState.IN_AIR, 10.0)
+            async with asyncio.timeout(20.0):  # IN_AIR comes early in the climb: let it end
+                while -(await c.position_ned())[2] < 0.56:
+                    await asyncio.sleep(0.05)
+            await asyncio.sleep(1.0)  # settled: a climb past the height would show now
             height = -(await c.position_ned())[2]
             mode_after_takeoff = sitl.vehicle_state().mode
             _, _, d = await c.position_ned()

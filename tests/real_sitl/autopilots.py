@@ -370,7 +370,7 @@ class Px4Sih(RealAutopilot):
         """SET_GPS_GLOBAL_ORIGIN at the spawn point, altitude 0 (a few times)."""
         assert self.monitor is not None
         origin = self.truth.origin
-        if origin is None or self._origin_sent >= 5 or self.vision_sent < 100:
+        if origin is None or self._origin_sent >= 2 or self.vision_sent < 100:
             return
         self.monitor.conn.mav.set_gps_global_origin_send(
             self.sysid, round(origin.lat_deg * 1e7), round(origin.lon_deg * 1e7), 0, 0
@@ -493,6 +493,7 @@ def main(argv: list[str] | None = None) -> int:
             print("ArduCopter SITL not built", file=sys.stderr)
             return 1
         ap = ArduCopterSitl(binary, workdir)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # stop the autopilot too
     with ap:
         ap.start()
         print(f"{ap.name} ready: --connection-url {ap.app_url}  (log {ap.log_path})", flush=True)

@@ -42,6 +42,7 @@ class TruthStats:
     min_height_m: float
     median_height_m: float
     max_height_m: float
+    min_height_at_s: float  # seconds into the window
 
     def to_record(self) -> dict[str, float | int]:
         return {
@@ -51,6 +52,7 @@ class TruthStats:
             "true_min_height_m": self.min_height_m,
             "true_median_height_m": self.median_height_m,
             "true_max_height_m": self.max_height_m,
+            "true_min_height_at_s": self.min_height_at_s,
         }
 
 
@@ -105,4 +107,5 @@ class TruthTrack:
             min_height_m=float(height.min()),
             median_height_m=float(np.median(height)),
             max_height_m=float(height.max()),
+            min_height_at_s=window[int(height.argmin())].t - t0,
         )

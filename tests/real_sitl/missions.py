@@ -193,10 +193,26 @@ class FlyRun:
         row.update(stats.to_record() if stats is not None else {})
         return row
 
+    def write_truth(self, path: Path) -> None:
+        """The ground truth over the run as CSV (t from the app's start, the phase then)."""
+        phase_times = sorted(self.phase_times)
+        with path.open("w", encoding="utf-8") as f:
+            f.write("t_s,phase,north_m,east_m,height_m,speed_mps,vd_mps\n")
+            for s in self.autopilot.truth.between(self.t_start, self.t_end):
+                phase = next((p for t, p in reversed(phase_times) if t <= s.t), "")
+                f.write(
+                    f"{s.t - self.t_start:.3f},{phase},{s.north_m:.3f},{s.east_m:.3f},"
+                    f"{s.height_m:.3f},{s.speed_mps:.3f},{s.vd_mps:.3f}\n"
+                )
 
-def record_row(row: dict[str, Any]) -> None:
+
+def record_row(row: dict[str, Any], run: FlyRun | None = None) -> None:
+    """Print the row; with ``PLUME_SEEKER_REAL_SITL_RESULTS`` append it there (and write
+    the run's ground truth beside it, ``<results>.<autopilot>-<run>.csv``)."""
     out = os.environ.get("PLUME_SEEKER_REAL_SITL_RESULTS")
     if out:
         with open(out, "a", encoding="utf-8") as f:
             f.write(json.dumps(row, default=str) + "\n")
+        if run is not None:
+            run.write_truth(Path(f"{out}.{row['autopilot']}-{row['run']}.csv"))
     print(json.dumps(row, default=str))

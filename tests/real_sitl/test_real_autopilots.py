@@ -69,7 +69,7 @@ def test_experiment_completes_on_target(
     run.finish(MISSION_TIMEOUT_S)
     row = run.row()
     row["landed_disarmed"] = wait_landed(autopilot)
-    record_row(row)
+    record_row(row, run)
     assert_on_target(row)
     assert row["landed_disarmed"], row
 
@@ -88,7 +88,7 @@ def test_sigterm_mid_mission_lands_and_writes_the_summary(
     row = run.row()
     row["landed_disarmed"] = wait_landed(autopilot)
     row["signal_to_exit_s"] = run.t_end - t_signal
-    record_row(row)
+    record_row(row, run)
     assert row["rc"] == 1, row
     assert row["status"] == "aborted" and row["stop_reason"] == "sigterm", row
     assert row["landed_disarmed"], row
@@ -105,7 +105,7 @@ def test_a_5_s_link_cut_in_the_survey_and_the_mission_still_completes(
     row = run.row()
     assert autopilot.relay is not None
     row["dropped_datagrams"] = autopilot.relay.dropped
-    record_row(row)
+    record_row(row, run)
     assert row["dropped_datagrams"] > 0, row  # the cut happened
     assert row["rc"] == 0 and row["status"] == "completed", row
     assert row["error_m"] is not None and row["error_m"] <= 0.10, row
@@ -118,7 +118,7 @@ def test_two_missions_in_a_row_on_one_boot(autopilot: RealAutopilot, tmp_path: P
         run.finish(MISSION_TIMEOUT_S)
         row = run.row()
         row["landed_disarmed"] = wait_landed(autopilot)
-        record_row(row)
+        record_row(row, run)
         rows.append(row)
     for row in rows:
         assert row["rc"] == 0 and row["status"] == "completed", row

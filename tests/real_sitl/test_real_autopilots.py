@@ -9,12 +9,14 @@ asserts, so a failing run still leaves its numbers.
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from companion.config import default_config_path
 from tests.real_sitl.autopilots import RealAutopilot
 from tests.real_sitl.missions import FlyRun, record_row, write_config
 
@@ -22,6 +24,7 @@ pytestmark = [pytest.mark.real_sitl, pytest.mark.timeout(1800)]
 
 MISSION_HEIGHT_M = 0.7  # config/qball.toml [arena] altitude_m
 MISSION_TIMEOUT_S = 600.0
+HAS_VEHICLE_ORIGIN = re.search(r"(?m)^origin = ", default_config_path().read_text()) is not None
 
 
 def config_for(autopilot: RealAutopilot, path: Path, **extra: str) -> Path:
@@ -114,7 +117,10 @@ def test_a_5_s_link_cut_in_the_survey_and_the_mission_still_completes(
 def test_two_missions_in_a_row_on_one_boot(autopilot: RealAutopilot, tmp_path: Path) -> None:
     rows = []
     for k in (1, 2):
-        run = fly(autopilot, tmp_path, "exp1", f"two-in-a-row-{k}")
+        # The second starts where the first landed: place the arena there when the app
+        # can ([arena] origin = "vehicle"), as a user would.
+        again = {"origin": '"vehicle"'} if k == 2 and HAS_VEHICLE_ORIGIN else {}
+        run = fly(autopilot, tmp_path, "exp1", f"two-in-a-row-{k}", **again)
         run.finish(MISSION_TIMEOUT_S)
         row = run.row()
         row["landed_disarmed"] = wait_landed(autopilot)

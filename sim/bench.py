@@ -5,20 +5,24 @@ Trial ``i`` of every (scenario, planner, wind, world, direction) cell uses seed
 ``[world] model`` replaced by the trial's (``"builtin"``, ``"filament"`` or
 ``"package.module:factory"``, passed through to sim.world.build_world; None: the
 config's own), its wind direction mode the scenario's ``direction`` argument (None:
-``[world.wind] direction``). ``workers > 1`` runs the trials in that many processes
-(spawned, so nothing of the parent's state leaks in); each trial depends only on
-(config, scenario, planner, wind, world, direction, seed), and results are put back in
-trial order, so the rows are identical to ``workers = 1``.
+``[world.wind] direction``), its config sweep point (``sim.sweep``: config values set
+over the config's own; none by default). ``workers > 1`` runs the trials in that many
+processes (spawned, so nothing of the parent's state leaks in); each trial depends only
+on (config, scenario, planner, wind, world, direction, sweep point, seed), and results
+are put back in trial order, so the rows are identical to ``workers = 1``, and to the
+Dask runner's (``sim.bench_dask``). ``iter_records`` yields each record as it finishes
+(for streaming and Ctrl-C); ``aggregate`` takes any subset of the trials, in any order,
+and gives the rows in trial order.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import csv
-import functools
 import multiprocessing
+import signal
 import statistics
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +31,7 @@ import numpy as np
 
 from companion.config import Config
 from companion.errors import ConfigError
+from companion.provenance import config_hash
 from companion.seeker import PLANNER_NAMES
 from companion.summary import UtilityWeights
 from sim.batch import run_mission
@@ -38,6 +43,7 @@ from sim.scenarios import (
     is_world_model,
     make_scenario,
 )
+from sim.sweep import SweepPoint, apply_point, point_label, point_record
 
 TRIAL_FIELDS = (
     "seed",
@@ -65,6 +71,23 @@ class Trial:
     seed: int
     world: str | None = None  # [world] model for this trial; None: the config's own
     direction: str | None = None  # wind direction mode; None: [world.wind] direction
+    sweep: SweepPoint = ()  # config values set for this trial (sim.sweep); (): none
+
+    def cell(self) -> tuple[str, str, str | None, str | None, str | None, SweepPoint]:
+        """The bench row this trial belongs to (everything but the seed)."""
+        return (self.scenario, self.planner, self.wind, self.world, self.direction, self.sweep)
+
+    def to_record(self) -> dict[str, Any]:
+        """The trial as a JSON object (the stream file's ``trial``)."""
+        return {
+            "scenario": self.scenario,
+            "planner": self.planner,
+            "wind": self.wind,
+            "world": self.world,
+            "direction": self.direction,
+            "sweep": point_record(self.sweep),
+            "seed": self.seed,
+        }
 
 
 def check_names(
@@ -106,29 +129,36 @@ def make_trials(
     first_seed: int = 0,
     worlds: Sequence[str | None] = (None,),
     directions: Sequence[str | None] = (None,),
+    sweeps: Sequence[SweepPoint] = ((),),
 ) -> list[Trial]:
-    """Every cell's trials, cell by cell; trial ``i`` of each cell has seed first_seed + i."""
+    """Every cell's trials, cell by cell (the sweep point varying fastest); trial ``i`` of
+    each cell has seed first_seed + i."""
     if trials < 1:
         raise ConfigError(f"--trials must be at least 1 (got {trials})")
     return [
-        Trial(s, p, w, first_seed + i, world, d)
+        Trial(s, p, w, first_seed + i, world, d, point)
         for s in scenarios
         for p in planners
         for w in winds
         for world in worlds
         for d in directions
+        for point in sweeps
         for i in range(trials)
     ]
 
 
 def trial_config(cfg: Config, trial: Trial) -> Config:
-    """The config a trial flies with: ``[world] model`` replaced by the trial's world."""
-    return cfg if trial.world is None else cfg.with_overrides(world={"model": trial.world})
+    """The config a trial flies with: ``[world] model`` replaced by the trial's world, then
+    the sweep point's values set."""
+    if trial.world is not None:
+        cfg = cfg.with_overrides(world={"model": trial.world})
+    return apply_point(cfg, trial.sweep)
 
 
 def run_trial(cfg: Config, trial: Trial) -> dict[str, Any]:
     """One mission; the per-trial record (``TRIAL_FIELDS`` plus the resolved wind kind,
-    world model, wind direction mode and wind direction)."""
+    world model, wind direction mode and wind direction, and the hash of the config it
+    flew with)."""
     cfg = trial_config(cfg, trial)
     scenario = make_scenario(cfg, trial.scenario, trial.seed, trial.wind, trial.direction)
     summary = run_mission(cfg, scenario, trial.planner)
@@ -137,36 +167,61 @@ def run_trial(cfg: Config, trial: Trial) -> dict[str, Any]:
     record["world"] = cfg.world.model
     record["wind_direction"] = scenario.wind_direction_mode
     record["wind_direction_deg"] = scenario.wind_direction_deg
+    record["config_sha256"] = config_hash(cfg)
     return record
 
 
-def _run_in_worker(cfg: Config, trial: Trial) -> dict[str, Any]:
-    """A trial in a worker process (the config arrives pickled with the task)."""
-    return run_trial(cfg, trial)
+_worker_cfg: Config | None = None  # a pool worker's config, set once by _start_worker
+
+
+def _start_worker(cfg: Config) -> None:
+    """A pool worker's start: keep the config (sent once, not with every trial) and leave
+    Ctrl-C to the parent, which stops the pool."""
+    global _worker_cfg
+    _worker_cfg = cfg
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_in_worker(trial: Trial) -> dict[str, Any]:
+    if _worker_cfg is None:
+        raise RuntimeError("a bench pool worker runs a trial before _start_worker")
+    return run_trial(_worker_cfg, trial)
+
+
+def iter_records(
+    cfg: Config, trials: Sequence[Trial], workers: int = 1
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    """``(index into trials, record)`` for each trial as it finishes; ``workers``
+    processes (1: in this process, in order). Closing the iterator (or Ctrl-C while it
+    waits) cancels the trials not started and waits for the running ones."""
+    if workers < 1:
+        raise ConfigError(f"--workers must be at least 1 (got {workers})")
+    if workers == 1 or len(trials) <= 1:
+        for index, trial in enumerate(trials):
+            yield index, run_trial(cfg, trial)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(cfg,)
+    )
+    try:
+        pending = {pool.submit(_run_in_worker, trial): i for i, trial in enumerate(trials)}
+        for future in concurrent.futures.as_completed(pending):
+            yield pending.pop(future), future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_trials(
     cfg: Config, trials: Sequence[Trial], workers: int = 1, progress: Progress | None = None
 ) -> list[dict[str, Any]]:
-    """All trials, in order; ``workers`` processes (1: in this process)."""
-    if workers < 1:
-        raise ConfigError(f"--workers must be at least 1 (got {workers})")
-    results: list[dict[str, Any]] = []
-    if workers == 1 or len(trials) <= 1:
-        for trial in trials:
-            results.append(run_trial(cfg, trial))
-            if progress is not None:
-                progress(len(results), len(trials))
-        return results
-    ctx = multiprocessing.get_context("spawn")
-    task = functools.partial(_run_in_worker, cfg)
-    chunk = max(1, len(trials) // (8 * workers))
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        for record in pool.map(task, trials, chunksize=chunk):
-            results.append(record)
-            if progress is not None:
-                progress(len(results), len(trials))
-    return results
+    """All trials' records, in trial order; ``workers`` processes (1: in this process)."""
+    results: dict[int, dict[str, Any]] = {}
+    for index, record in iter_records(cfg, trials, workers):
+        results[index] = record
+        if progress is not None:
+            progress(len(results), len(trials))
+    return [results[i] for i in range(len(trials))]
 
 
 def _median(values: list[float]) -> float | None:
@@ -183,14 +238,15 @@ def _mean(values: list[float]) -> float | None:
 
 
 def aggregate(trials: Sequence[Trial], records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (scenario, planner, wind, world, direction) in first-seen order,
-    DESIGN.md's fields plus the resolved ``world`` and ``wind_direction`` (mode)."""
-    cells: dict[tuple[str, str, str | None, str | None, str | None], list[dict[str, Any]]] = {}
+    """One row per (scenario, planner, wind, world, direction, sweep point) in first-seen
+    order, DESIGN.md's fields plus the resolved ``world`` and ``wind_direction`` (mode),
+    the ``sweep`` values (``{}`` without a sweep; ``sweep_label`` too with one) and the
+    ``config_sha256`` the row's missions flew with."""
+    cells: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for trial, record in zip(trials, records, strict=True):
-        key = (trial.scenario, trial.planner, trial.wind, trial.world, trial.direction)
-        cells.setdefault(key, []).append(record)
+        cells.setdefault(trial.cell(), []).append(record)
     rows = []
-    for (scenario, planner, *_), recs in cells.items():
+    for (scenario, planner, *_, point), recs in cells.items():
 
         def col(key: str, recs: list[dict[str, Any]] = recs) -> list[float]:
             return [float(r[key]) for r in recs if r.get(key) is not None]
@@ -212,6 +268,9 @@ def aggregate(trials: Sequence[Trial], records: Sequence[dict[str, Any]]) -> lis
                 "mean_battery_left": _mean(col("battery_left")),
                 "mean_utility": _mean(col("utility")),
                 "median_time_to_localize_s": _median(col("time_to_localize_s")),
+                "sweep": point_record(point),
+                **({"sweep_label": point_label(point)} if point else {}),
+                "config_sha256": recs[0].get("config_sha256"),
                 "trials_detail": list(recs),
             }
         )
@@ -235,6 +294,7 @@ TABLE_COLUMNS = (
     ("wind", "wind", "{}"),
     ("world", "world", "{}"),
     ("wind_direction", "wind dir", "{}"),
+    ("sweep_label", "sweep", "{}"),  # only when a row has one
     ("trials", "trials", "{}"),
     ("success_rate", "success", "{:.0%}"),
     ("median_error_m", "med err m", "{:.3f}"),
@@ -246,11 +306,16 @@ TABLE_COLUMNS = (
 )
 
 
+def _table_columns(rows: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
+    swept = any("sweep_label" in r for r in rows)
+    return [c for c in TABLE_COLUMNS if c[0] != "sweep_label" or swept]
+
+
 def table_cells(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
-    header = [title for _, title, _ in TABLE_COLUMNS]
+    columns = _table_columns(rows)
+    header = [title for _, title, _ in columns]
     body = [
-        ["-" if r.get(key) is None else fmt.format(r[key]) for key, _, fmt in TABLE_COLUMNS]
-        for r in rows
+        ["-" if r.get(key) is None else fmt.format(r[key]) for key, _, fmt in columns] for r in rows
     ]
     return header, body
 
@@ -278,7 +343,8 @@ def write_tables(rows: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     path_csv = out_dir / "bench_table.csv"
     with open(path_csv, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
-        writer.writerow([key for key, _, _ in TABLE_COLUMNS])
+        columns = _table_columns(rows)
+        writer.writerow([key for key, _, _ in columns])
         for r in rows:
-            writer.writerow([r.get(key) for key, _, _ in TABLE_COLUMNS])
+            writer.writerow([r.get(key) for key, _, _ in columns])
     return [md, path_csv]

@@ -80,6 +80,8 @@ def dask_client(
     processes (one thread each) on 127.0.0.1 without dashboards, closed afterwards."""
     n_local = local_workers(address)
     distributed = _distributed()
+    if n_local is not None:  # its shutdown warnings (a mission cut short) are expected
+        log_level = max(log_level, logging.ERROR)
     with contextlib.ExitStack() as stack:
         stack.enter_context(_quiet(log_level))
         if n_local is not None:
@@ -97,6 +99,9 @@ def dask_client(
                 )
             )
             client = stack.enter_context(distributed.Client(cluster, timeout=timeout_s))
+            from sim.dask_worker import LeaveCtrlCToTheClient
+
+            client.register_plugin(LeaveCtrlCToTheClient())  # workers restarted too
         else:
             try:
                 client = stack.enter_context(distributed.Client(address, timeout=timeout_s))
@@ -105,17 +110,15 @@ def dask_client(
         yield client
 
 
-def _worker_commit() -> str:
-    return commit()
-
-
 def check_workers(client: Any) -> dict[str, Any]:
     """The cluster as the bench's meta (scheduler, workers, threads); a warning on stderr
     for each worker that runs another commit than this client (its missions may differ)."""
     info = client.scheduler_info()
     workers = info.get("workers", {})
+    from sim.dask_worker import worker_commit
+
     mine = commit()
-    others = {addr: c for addr, c in client.run(_worker_commit).items() if c != mine}
+    others = {addr: c for addr, c in client.run(worker_commit).items() if c != mine}
     for addr, theirs in sorted(others.items()):
         print(
             f"companion bench: warning: worker {addr} runs commit {theirs}, this client"
@@ -127,18 +130,6 @@ def check_workers(client: Any) -> dict[str, Any]:
         "dask_workers": len(workers),
         "dask_threads": sum(int(w.get("nthreads", 0)) for w in workers.values()),
     }
-
-
-def worker_config(data: dict[str, Any], expected_hash: str) -> Config:
-    """The bench's config as a worker resolves it; ConfigError when its hash differs from
-    the client's (another version of the config model: the missions would differ)."""
-    cfg = Config.model_validate(data)
-    if config_hash(cfg) != expected_hash:
-        raise ConfigError(
-            f"this worker resolves the bench config to {config_hash(cfg)}, the client to"
-            f" {expected_hash}: install the client's plume-seeker on every worker"
-        )
-    return cfg
 
 
 def mission_key(cfg_hash: str, trial: Trial) -> str:
@@ -153,6 +144,8 @@ def iter_records_dask(
     """``(index into trials, record)`` for each mission as it finishes on the cluster.
     Closing the iterator (or Ctrl-C while it waits) cancels the missions not done."""
     distributed = _distributed()
+    from sim.dask_worker import worker_config
+
     cfg_hash = config_hash(cfg)
     cfg_future = client.submit(
         worker_config, cfg.model_dump(), cfg_hash, key=f"bench-config-{cfg_hash}", pure=False

@@ -51,9 +51,15 @@ BOX_METRICS = (
     ("error_m", "error to source (m)"),
     ("time_s", "mission time (s)"),
 )
-# One box per value of these: the wind, and the world and the wind direction (mode) when
-# the rows differ in them (``companion bench --worlds`` / ``--wind-directions``)
-SERIES_KEYS = (("wind", "wind"), ("world", "world"), ("wind_direction", "wind dir"))
+# One box per value of these: the wind, and the world, the wind direction (mode) and the
+# config sweep point when the rows differ in them (``companion bench --worlds`` /
+# ``--wind-directions`` / ``--sweep``)
+SERIES_KEYS = (
+    ("wind", "wind"),
+    ("world", "world"),
+    ("wind_direction", "wind dir"),
+    ("sweep_label", "sweep"),
+)
 SUCCESS_ERROR_M = 0.10
 ERROR_FLOOR_M = 1e-3  # a log error axis starts no lower than 1 mm
 WIND_COLOURS = (
@@ -103,7 +109,8 @@ def _two_and_five(value: float, _pos: int | None = None) -> str:
 
 
 def _series_keys(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str]]:
-    """The wind, plus the world and the wind direction when the rows differ in them."""
+    """The wind, plus the world, the wind direction and the sweep point when the rows
+    differ in them."""
     first, *rest = SERIES_KEYS
     return [first] + [(k, t) for k, t in rest if len({str(r.get(k)) for r in rows}) > 1]
 

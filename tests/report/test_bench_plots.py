@@ -11,7 +11,12 @@ import pytest
 from matplotlib.image import imread
 
 from companion.config import default_config_path, load_config
-from companion.report.bench_plots import TABLE_COLUMNS, trial_values, write_bench_outputs
+from companion.report.bench_plots import (
+    TABLE_COLUMNS,
+    build_bench_figure,
+    trial_values,
+    write_bench_outputs,
+)
 
 
 @pytest.fixture(scope="module")
@@ -126,3 +131,16 @@ def test_rows_without_trial_detail_still_give_a_table(tmp_path: Path) -> None:
     written = write_bench_outputs(rows, tmp_path)
     assert (tmp_path / "bench_table.md").read_text().count("\n") == 2 + len(rows)
     assert (tmp_path / "bench_boxplots.png") in written
+
+
+def test_sweep_points_are_boxes_of_their_own(real_rows: list[dict[str, Any]]) -> None:
+    swept = [
+        {**row, "sweep": {"planner.gamma_m": g}, "sweep_label": f"planner.gamma_m={g}"}
+        for g in (0.2, 0.3)
+        for row in real_rows
+    ]
+    labels = [t.get_text() for t in build_bench_figure(swept, "swept").legends[0].get_texts()]
+    assert "wind: constant · sweep: planner.gamma_m=0.2" in labels
+    assert "wind: variant · sweep: planner.gamma_m=0.3" in labels
+    plain = [t.get_text() for t in build_bench_figure(real_rows, "plain").legends[0].get_texts()]
+    assert not any("sweep" in label for label in plain)

@@ -13,7 +13,9 @@ Cases, each on the same ``--missions`` missions (``--scenario``/``--planner``, s
 
 ``overhead_ms_per_mission`` (dask-local-1 only) is the wall time per mission above the
 in-process run's; ``client_cpu_ms_per_mission`` the CPU this process (client and, for a
-LocalCluster, the scheduler) spent per mission. Every case checks that its records equal
+LocalCluster, the scheduler and the nannies) spent per mission, ``worker_cpu_ms_per_mission``
+the workers' (the mission itself, plus unpickling it and sending its record back): on a
+shared machine CPU times are steadier than wall times. Every case checks that its records equal
 the in-process ones (``identical``). The load average is recorded before each case: the
 figures are only as quiet as the machine.
 
@@ -64,6 +66,15 @@ def _noop(x: int) -> int:
     return x
 
 
+def _cpu_s() -> float:
+    """This (worker) process's CPU seconds, all threads."""
+    return time.process_time()
+
+
+def _workers_cpu_s(client: Any) -> float:
+    return float(sum(client.run(_cpu_s).values()))
+
+
 def _warm() -> None:
     """A worker's imports, done before the clock starts (part of ``startup_s``)."""
     import sim.bench
@@ -97,8 +108,15 @@ def main() -> None:
             client.run(_warm)
             startup_s = time.perf_counter() - t0
             load = os.getloadavg()[0]
+            workers_cpu0 = _workers_cpu_s(client)
             records, wall, cpu = _timed(lambda c=client: iter_records_dask(c, cfg, trials), n)
-            extra: dict[str, Any] = {"workers": size, "startup_s": startup_s, "load_1min": load}
+            workers_cpu = _workers_cpu_s(client) - workers_cpu0
+            extra: dict[str, Any] = {
+                "workers": size,
+                "startup_s": startup_s,
+                "worker_cpu_ms_per_mission": 1000.0 * workers_cpu / n,
+                "load_1min": load,
+            }
             if size == 1:
                 extra["overhead_ms_per_mission"] = 1000.0 * wall / n - base_ms
             row = _row(f"dask-local-{size}", n, wall, cpu, cfg, **extra, **common)

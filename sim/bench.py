@@ -135,6 +135,11 @@ def make_trials(
     each cell has seed first_seed + i."""
     if trials < 1:
         raise ConfigError(f"--trials must be at least 1 (got {trials})")
+    for option, names in (("--scenarios", scenarios), ("--planners", planners),
+                          ("--winds", winds), ("--worlds", worlds),
+                          ("--wind-directions", directions)):  # fmt: skip
+        if len(set(names)) != len(names):
+            raise ConfigError(f"{option}: a name is given twice")
     return [
         Trial(s, p, w, first_seed + i, world, d, point)
         for s in scenarios

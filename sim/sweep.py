@@ -3,7 +3,8 @@
 A sweep names one config key by its dotted path (``section.key``, or deeper for nested
 sections such as ``world.wind.direction``) and the values it takes. Each value is read
 as a TOML value (``0.2``, ``3``, ``true``, ``"text"``), and a bare word that is not one
-is taken as a string (``world.model=builtin,filament``). Several sweeps make their
+is taken as a string (``world.model=builtin,filament``); arrays and tables cannot be
+swept. Several sweeps make their
 cartesian product, in the order given; a sweep point is a tuple of ``(key, value)``
 pairs, hashable, so it can be part of a bench trial.
 
@@ -55,6 +56,8 @@ def parse_sweep(spec: str) -> Sweep:
     if not all(texts):
         raise ConfigError(f"--sweep {spec!r}: expected a comma-separated list of values")
     values = tuple(_value(t) for t in texts)
+    if any(isinstance(v, list | dict) for v in values):
+        raise ConfigError(f"--sweep {spec!r}: only single values (numbers, words) can be swept")
     if len(set(map(repr, values))) != len(values):
         raise ConfigError(f"--sweep {spec!r}: a value is given twice")
     return Sweep(key, values)

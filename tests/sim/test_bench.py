@@ -181,6 +181,8 @@ def test_bench_takes_worlds_and_the_singular_wind_direction_option(
         ["--scenarios", "exp1", "--planners", "gs", "--winds", "storm", "--trials", "1"],
         ["--scenarios", "exp1", "--planners", "gs", "--trials", "0"],
         ["--scenarios", "exp1", "--planners", "gs", "--trials", "1", "--workers", "0"],
+        ["--scenarios", "exp1,exp1", "--planners", "gs", "--trials", "1"],
+        ["--scenarios", "exp1", "--planners", "gs,sa,gs", "--trials", "1"],
     ],
 )
 def test_bad_usage_exits_2_with_a_message(

@@ -33,6 +33,7 @@ def test_values_are_read_as_toml_and_bare_words_as_strings() -> None:
         ("=0.2", "expected section.key=v1,v2"),
         ("planner.gamma_m=0.2,,0.3", "comma-separated list of values"),
         ("planner.gamma_m=0.2,0.2", "given twice"),
+        ("arena.x=[1]", "only single values"),
     ],
 )
 def test_bad_specs_are_config_errors(spec: str, message: str) -> None:

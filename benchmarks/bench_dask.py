@@ -15,9 +15,12 @@ Cases, each on the same ``--missions`` missions (``--scenario``/``--planner``, s
 in-process run's; ``client_cpu_ms_per_mission`` the CPU this process (client and, for a
 LocalCluster, the scheduler and the nannies) spent per mission, ``worker_cpu_ms_per_mission``
 the workers' (the mission itself, plus unpickling it and sending its record back): on a
-shared machine CPU times are steadier than wall times. Every case checks that its records equal
-the in-process ones (``identical``). The load average is recorded before each case: the
-figures are only as quiet as the machine.
+shared machine CPU times are steadier than wall times. ``idle_*_cpu_ms_per_s`` is what
+the cluster costs doing nothing (``--idle-s`` of it measured before the missions): that
+part of the overhead goes with time, not with missions. One mission flies off the clock
+first in this process and in each worker (imports and first-use caches). Every case
+checks that its records equal the in-process ones (``identical``). The load average is
+recorded before each case: the figures are only as quiet as the machine.
 
     .venv/bin/python benchmarks/bench_dask.py --json
 """
@@ -75,10 +78,25 @@ def _workers_cpu_s(client: Any) -> float:
     return float(sum(client.run(_cpu_s).values()))
 
 
-def _warm() -> None:
-    """A worker's imports, done before the clock starts (part of ``startup_s``)."""
-    import sim.bench
-    import sim.dask_worker  # noqa: F401
+def _warm(config: str) -> None:
+    """One mission off the clock (a seed the cases do not fly): the imports and first-use
+    caches of a fresh process, in this one and in each worker (part of ``startup_s``)."""
+    from sim.bench import Trial, run_trial
+
+    run_trial(load_config(config), Trial("exp1", "isa-lmls", None, seed=10**6))
+
+
+def _idle(client: Any, seconds: float) -> dict[str, float]:
+    """CPU per second of an idle cluster: each worker's mean and this process's
+    (client, scheduler, nannies): heartbeats and monitors, spent whatever the missions."""
+    workers0, here0 = client.run(_cpu_s), time.process_time()
+    time.sleep(seconds)
+    workers1, here1 = client.run(_cpu_s), time.process_time()
+    per_worker = [workers1[a] - workers0[a] for a in workers0]
+    return {
+        "idle_worker_cpu_ms_per_s": 1000.0 * sum(per_worker) / len(per_worker) / seconds,
+        "idle_client_cpu_ms_per_s": 1000.0 * (here1 - here0) / seconds,
+    }
 
 
 def main() -> None:
@@ -89,6 +107,7 @@ def main() -> None:
     parser.add_argument("--missions", type=int, default=40)
     parser.add_argument("--workers", default="1,2", help="LocalCluster sizes, e.g. 1,2")
     parser.add_argument("--noop", type=int, default=400, help="no-op tasks for the round trip")
+    parser.add_argument("--idle-s", type=float, default=5.0, help="idle cluster measured this long")
     parser.add_argument("--json", action="store_true", help="one JSON line per case")
     args = parser.parse_args()
     cfg = load_config(args.config)
@@ -96,6 +115,7 @@ def main() -> None:
     n = len(trials)
     common = {"scenario": args.scenario, "planner": args.planner}
 
+    _warm(args.config)
     load = os.getloadavg()[0]
     serial, wall, cpu = _timed(lambda: iter_records(cfg, trials, 1), n)
     base_ms = 1000.0 * wall / n
@@ -105,8 +125,9 @@ def main() -> None:
         t0 = time.perf_counter()
         with dask_client(f"local:{size}") as client:
             client.wait_for_workers(size)
-            client.run(_warm)
+            client.run(_warm, args.config)
             startup_s = time.perf_counter() - t0
+            idle = _idle(client, args.idle_s)
             load = os.getloadavg()[0]
             workers_cpu0 = _workers_cpu_s(client)
             records, wall, cpu = _timed(lambda c=client: iter_records_dask(c, cfg, trials), n)
@@ -115,6 +136,7 @@ def main() -> None:
                 "workers": size,
                 "startup_s": startup_s,
                 "worker_cpu_ms_per_mission": 1000.0 * workers_cpu / n,
+                **idle,
                 "load_1min": load,
             }
             if size == 1:

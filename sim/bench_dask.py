@@ -49,6 +49,19 @@ def _distributed() -> Any:
     return distributed
 
 
+def _dask() -> Any:
+    import dask
+
+    return dask
+
+
+# The LocalCluster's workers (the nanny hands its config to each): no statistical
+# profiler, which samples every thread's stack every 10 ms for a dashboard nobody looks
+# at here; it cost a mission ~15 % more CPU (docs/benchmarks/dask.md). Remote workers:
+# DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False in their environment (README).
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
 def local_workers(address: str) -> int | None:
     """N for ``local:N``; None for a scheduler's address. ConfigError for ``local:0``."""
     if not address.startswith(LOCAL_PREFIX):
@@ -85,6 +98,8 @@ def dask_client(
     with contextlib.ExitStack() as stack:
         stack.enter_context(_quiet(log_level))
         if n_local is not None:
+            # (entered first, left last: the cluster's threads read it until it closes)
+            stack.enter_context(_dask().config.set(LOCAL_WORKER_CONFIG))
             cluster = stack.enter_context(
                 distributed.LocalCluster(
                     n_workers=n_local,

@@ -1,26 +1,27 @@
 """The bench on Dask: missions per minute with 1 and 2 local workers, and what the
 scheduler costs per mission.
 
-Cases, each on the same ``--missions`` missions (``--scenario``/``--planner``, seeds 0,
-1, ...), one JSON line each with ``--json``:
+Cases, each flying the same ``--missions`` missions (``--scenario``/``--planner``, seeds
+0, 1, ...), one JSON line each with ``--json``:
 
 - ``in-process``: ``sim.bench.iter_records`` with one worker (the plain bench's loop);
 - ``dask-local-N`` for each N of ``--workers``: ``companion bench --dask local:N``'s
-  runner (``sim.bench_dask``) on a LocalCluster of N single-threaded processes started
-  first (its start-up and the workers' imports are reported apart, ``startup_s``);
-- ``dask-noop``: ``--noop`` tasks that return at once, through the same scheduler with
-  one worker: the scheduler's round trip per task with no mission in it.
+  runner (``sim.bench_dask``) on a LocalCluster of N single-threaded processes, started
+  before any case (``startup_s``: the cluster, the workers' imports, one mission);
+- ``dask-noop``: ``--noop`` tasks that return at once, through the 1-worker cluster: the
+  scheduler's round trip per task with no mission in it.
 
-``overhead_ms_per_mission`` (dask-local-1 only) is the wall time per mission above the
-in-process run's; ``client_cpu_ms_per_mission`` the CPU this process (client and, for a
-LocalCluster, the scheduler and the nannies) spent per mission, ``worker_cpu_ms_per_mission``
-the workers' (the mission itself, plus unpickling it and sending its record back): on a
-shared machine CPU times are steadier than wall times. ``idle_*_cpu_ms_per_s`` is what
-the cluster costs doing nothing (``--idle-s`` of it measured before the missions): that
-part of the overhead goes with time, not with missions. One mission flies off the clock
-first in this process and in each worker (imports and first-use caches). Every case
-checks that its records equal the in-process ones (``identical``). The load average is
-recorded before each case: the figures are only as quiet as the machine.
+The cases run in ``--rounds`` interleaved rounds (in-process, local 1, local 2, no-op,
+again), so a burst of load from other jobs on a shared machine hits every case alike;
+each line reports the best round (``best_*``: the least disturbed) and the median.
+``client_cpu_ms_per_mission`` is the CPU this process spent per mission (client and, for
+a LocalCluster, the scheduler and the nannies), ``worker_cpu_ms_per_mission`` the
+workers' (the mission itself, plus receiving it and sending its record back): CPU times
+are steadier than wall times on a shared machine. ``idle_*_cpu_ms_per_s`` is what a
+cluster costs doing nothing (heartbeats, monitors; ``--idle-s`` measured before the
+rounds): that part of the overhead goes with time, not with missions. Every case checks
+that its records equal the in-process ones (``identical``); the load average before each
+round is listed.
 
     .venv/bin/python benchmarks/bench_dask.py --json
 """
@@ -33,70 +34,104 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
+import contextlib
+import functools
 import json
+import statistics
 import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from companion.config import Config, default_config_path, load_config
 from companion.provenance import provenance
-from sim.bench import Trial, iter_records, make_trials
+from sim.bench import Trial, iter_records, make_trials, run_trial
 from sim.bench_dask import dask_client, iter_records_dask
 
-
-def _timed(run: Any, n: int) -> tuple[dict[int, dict[str, Any]], float, float]:
-    """The records by index, the wall and this process's CPU seconds of one run."""
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    records = dict(run())
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    assert len(records) == n
-    return records, wall, cpu
+Records = dict[int, dict[str, Any]]
 
 
-def _row(case: str, n: int, wall_s: float, cpu_s: float, cfg: Config, **extra: Any) -> dict:
-    return {
-        "case": case,
-        "missions": n,
-        "wall_s": wall_s,
-        "missions_per_min": 60.0 * n / wall_s,
-        "wall_ms_per_mission": 1000.0 * wall_s / n,
-        "client_cpu_ms_per_mission": 1000.0 * cpu_s / n,
-        **extra,
-        **provenance(cfg),
-    }
+def _cpu_s() -> float:
+    """This process's CPU seconds, all threads (run on a worker by client.run)."""
+    return time.process_time()
 
 
 def _noop(x: int) -> int:
     return x
 
 
-def _cpu_s() -> float:
-    """This (worker) process's CPU seconds, all threads."""
-    return time.process_time()
-
-
-def _workers_cpu_s(client: Any) -> float:
-    return float(sum(client.run(_cpu_s).values()))
-
-
 def _warm(config: str) -> None:
-    """One mission off the clock (a seed the cases do not fly): the imports and first-use
-    caches of a fresh process, in this one and in each worker (part of ``startup_s``)."""
-    from sim.bench import Trial, run_trial
-
+    """One mission off the clock (a seed the cases do not fly): a fresh process's imports
+    and first-use caches."""
     run_trial(load_config(config), Trial("exp1", "isa-lmls", None, seed=10**6))
 
 
 def _idle(client: Any, seconds: float) -> dict[str, float]:
-    """CPU per second of an idle cluster: each worker's mean and this process's
-    (client, scheduler, nannies): heartbeats and monitors, spent whatever the missions."""
+    """CPU per second of an idle cluster: a worker's (mean) and this process's."""
     workers0, here0 = client.run(_cpu_s), time.process_time()
     time.sleep(seconds)
     workers1, here1 = client.run(_cpu_s), time.process_time()
     per_worker = [workers1[a] - workers0[a] for a in workers0]
     return {
-        "idle_worker_cpu_ms_per_s": 1000.0 * sum(per_worker) / len(per_worker) / seconds,
+        "idle_worker_cpu_ms_per_s": 1000.0 * statistics.fmean(per_worker) / seconds,
         "idle_client_cpu_ms_per_s": 1000.0 * (here1 - here0) / seconds,
     }
+
+
+class Case:
+    """One case's rounds: wall, this process's CPU and the workers' CPU of each."""
+
+    def __init__(self, name: str, n: int, client: Any = None) -> None:
+        self.name, self.n, self.client = name, n, client
+        self.walls: list[float] = []
+        self.cpus: list[float] = []
+        self.worker_cpus: list[float] = []
+        self.loads: list[float] = []
+        self.identical = True
+
+    def _workers_cpu(self) -> float:
+        return float(sum(self.client.run(_cpu_s).values())) if self.client else 0.0
+
+    def measure(self, run: Callable[[], Any]) -> Any:
+        self.loads.append(os.getloadavg()[0])
+        w0 = self._workers_cpu()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        result = run()
+        self.walls.append(time.perf_counter() - wall0)
+        self.cpus.append(time.process_time() - cpu0)
+        self.worker_cpus.append(self._workers_cpu() - w0)
+        return result
+
+    def row(self, cfg: Config, **extra: Any) -> dict[str, Any]:
+        best = min(range(len(self.walls)), key=self.walls.__getitem__)
+        med_wall = statistics.median(self.walls)
+        return {
+            "case": self.name,
+            "missions": self.n,
+            "rounds": len(self.walls),
+            "best_missions_per_min": 60.0 * self.n / self.walls[best],
+            "median_missions_per_min": 60.0 * self.n / med_wall,
+            "best_wall_ms_per_mission": 1000.0 * self.walls[best] / self.n,
+            "median_wall_ms_per_mission": 1000.0 * med_wall / self.n,
+            "client_cpu_ms_per_mission": 1000.0 * statistics.median(self.cpus) / self.n,
+            "worker_cpu_ms_per_mission": 1000.0 * statistics.median(self.worker_cpus) / self.n,
+            "load_1min": [round(x, 2) for x in self.loads],
+            **extra,
+            **provenance(cfg),
+        }
+
+
+@contextlib.contextmanager
+def _clusters(sizes: list[int], config: str) -> Iterator[dict[int, tuple[Any, float]]]:
+    """A warmed LocalCluster per size and its start-up time, all up for every round."""
+    with contextlib.ExitStack() as stack:
+        clusters = {}
+        for size in sizes:
+            t0 = time.perf_counter()
+            client = stack.enter_context(dask_client(f"local:{size}"))
+            client.wait_for_workers(size)
+            client.run(_warm, config)
+            clusters[size] = (client, time.perf_counter() - t0)
+        yield clusters
 
 
 def main() -> None:
@@ -104,54 +139,58 @@ def main() -> None:
     parser.add_argument("--config", default=str(default_config_path()))
     parser.add_argument("--scenario", default="exp1")
     parser.add_argument("--planner", default="isa-lmls")
-    parser.add_argument("--missions", type=int, default=40)
+    parser.add_argument("--missions", type=int, default=20, help="missions per case and round")
+    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--workers", default="1,2", help="LocalCluster sizes, e.g. 1,2")
-    parser.add_argument("--noop", type=int, default=400, help="no-op tasks for the round trip")
+    parser.add_argument("--noop", type=int, default=400, help="no-op tasks per round")
     parser.add_argument("--idle-s", type=float, default=5.0, help="idle cluster measured this long")
     parser.add_argument("--json", action="store_true", help="one JSON line per case")
     args = parser.parse_args()
     cfg = load_config(args.config)
-    trials: list[Trial] = make_trials([args.scenario], [args.planner], [None], args.missions)
+    trials = make_trials([args.scenario], [args.planner], [None], args.missions)
     n = len(trials)
+    sizes = [int(w) for w in args.workers.split(",")]
     common = {"scenario": args.scenario, "planner": args.planner}
-
     _warm(args.config)
-    load = os.getloadavg()[0]
-    serial, wall, cpu = _timed(lambda: iter_records(cfg, trials, 1), n)
-    base_ms = 1000.0 * wall / n
-    _print(_row("in-process", n, wall, cpu, cfg, workers=1, load_1min=load, **common), args)
+    with _clusters(sizes, args.config) as clusters:
+        idle = {size: _idle(client, args.idle_s) for size, (client, _) in clusters.items()}
+        serial = Case("in-process", n)
+        cases = {size: Case(f"dask-local-{size}", n, c) for size, (c, _) in clusters.items()}
+        noop = Case("dask-noop", args.noop, clusters[min(sizes)][0])
+        tasks = list(range(args.noop))
 
-    for size in (int(w) for w in args.workers.split(",")):
-        t0 = time.perf_counter()
-        with dask_client(f"local:{size}") as client:
-            client.wait_for_workers(size)
-            client.run(_warm, args.config)
-            startup_s = time.perf_counter() - t0
-            idle = _idle(client, args.idle_s)
-            load = os.getloadavg()[0]
-            workers_cpu0 = _workers_cpu_s(client)
-            records, wall, cpu = _timed(lambda c=client: iter_records_dask(c, cfg, trials), n)
-            workers_cpu = _workers_cpu_s(client) - workers_cpu0
-            extra: dict[str, Any] = {
-                "workers": size,
-                "startup_s": startup_s,
-                "worker_cpu_ms_per_mission": 1000.0 * workers_cpu / n,
-                **idle,
-                "load_1min": load,
-            }
+        def in_process() -> Records:
+            return dict(iter_records(cfg, trials, 1))
+
+        def on_dask(client: Any) -> Records:
+            return dict(iter_records_dask(client, cfg, trials))
+
+        def noops() -> list[int]:
+            done: list[int] = noop.client.gather(noop.client.map(_noop, tasks, pure=False))
+            return done
+
+        for _ in range(args.rounds):
+            reference = serial.measure(in_process)
+            for case in cases.values():
+                case.identical &= case.measure(functools.partial(on_dask, case.client)) == reference
+            noop.identical &= noop.measure(noops) == tasks
+        base = serial.row(cfg, workers=1, **common)
+        _print(base, args)
+        for size, case in cases.items():
+            extra: dict[str, Any] = {"workers": size, "startup_s": clusters[size][1], **idle[size]}
+            row = case.row(cfg, **extra, **common, identical=case.identical)
+            # what the cluster adds per mission: all CPU (here + workers) over the in-process
+            # run's, and (one worker) the wall time over it
+            row["cpu_overhead_ms_per_mission"] = (
+                row["client_cpu_ms_per_mission"] + row["worker_cpu_ms_per_mission"]
+                - base["client_cpu_ms_per_mission"]
+            )  # fmt: skip
             if size == 1:
-                extra["overhead_ms_per_mission"] = 1000.0 * wall / n - base_ms
-            row = _row(f"dask-local-{size}", n, wall, cpu, cfg, **extra, **common)
-            row["identical"] = records == serial
+                row["wall_overhead_ms_per_mission"] = (
+                    row["best_wall_ms_per_mission"] - base["best_wall_ms_per_mission"]
+                )
             _print(row, args)
-            if size == 1:
-                load = os.getloadavg()[0]
-                t1, c1 = time.perf_counter(), time.process_time()
-                futures = client.map(_noop, range(args.noop), pure=False)
-                assert client.gather(futures) == list(range(args.noop))
-                wall, cpu = time.perf_counter() - t1, time.process_time() - c1
-                noop = _row("dask-noop", args.noop, wall, cpu, cfg, workers=1, load_1min=load)
-                _print(noop, args)
+        _print(noop.row(cfg, workers=min(sizes), identical=noop.identical), args)
 
 
 def _print(row: dict[str, Any], args: argparse.Namespace) -> None:
@@ -159,9 +198,11 @@ def _print(row: dict[str, Any], args: argparse.Namespace) -> None:
         print(json.dumps(row), flush=True)
         return
     print(
-        f"{row['case']:<14} {row['missions_per_min']:8.1f} /min"
-        f"  {row['wall_ms_per_mission']:7.1f} ms each"
-        f"  (client cpu {row['client_cpu_ms_per_mission']:.2f} ms, load {row['load_1min']:.1f})",
+        f"{row['case']:<14} best {row['best_missions_per_min']:8.1f} /min"
+        f" median {row['median_missions_per_min']:8.1f} /min"
+        f"  cpu here {row['client_cpu_ms_per_mission']:.1f} ms,"
+        f" workers {row['worker_cpu_ms_per_mission']:.1f} ms per mission"
+        f"  (load {row['load_1min']})",
         flush=True,
     )
 

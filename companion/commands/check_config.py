@@ -17,7 +17,7 @@ from typing import Any
 
 import tomli_w
 
-from companion.config import load_config
+from companion.config import Config, load_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,6 +54,11 @@ def _json_safe(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
     return value
+
+
+def config_toml(cfg: Config) -> str:
+    """``cfg`` as a TOML file ``load_config`` reads back to the same config."""
+    return to_toml(_plain(cfg.model_dump()))
 
 
 def to_toml(resolved: dict[str, Any]) -> str:

@@ -1,7 +1,10 @@
 """``companion sitl``: run the SITL stand-in autopilot with its simulated world until Ctrl-C.
 
 Prints one line when it is up (the URL a MAVSDK client should use), a status line every
-``--status-interval-s``, and stops cleanly on SIGINT or SIGTERM (exit 0).
+``--status-interval-s`` (``--status-json``: the vehicle's state as one JSON object a line),
+and stops cleanly on SIGINT or SIGTERM (exit 0). ``--param NAME=VALUE`` sets a PX4
+parameter at start (e.g. ``COM_OBL_RC_ACT=4``: offboard loss lands); ``--control-stdin``
+takes live faults from stdin, one a line (sim/sitl/control.py).
 """
 
 from __future__ import annotations
@@ -9,18 +12,20 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import dataclasses
+import json
 import logging
+import math
 import signal
 import sys
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-from companion.config import Config, default_config_path, load_config
+from companion.config import default_config_path, load_config
 from companion.errors import ConfigError
 
 if TYPE_CHECKING:
-    from sim.scenarios import Scenario
-    from sim.sitl import SitlOptions
+    from sim.sitl import SitlAutopilot
 
 HELP = "run the SITL stand-in autopilot with its simulated world until Ctrl-C"
 
@@ -54,11 +59,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=5.0,
         help="print the vehicle state this often, 0 = never",
     )
+    parser.add_argument(
+        "--status-json", action="store_true", help="status lines as JSON objects (VehicleState)"
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a PX4 parameter at start, e.g. COM_OBL_RC_ACT=4 (repeatable)",
+    )
+    parser.add_argument(
+        "--control-stdin",
+        action="store_true",
+        help='inject faults live from stdin, one a line ("cut duration_s=50")',
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from sim.scenarios import make_scenario
-    from sim.sitl import FaultSpec, SitlOptions
+    from sim.sitl import FaultSpec, SitlAutopilot, SitlOptions, parse_param
 
     cfg = load_config(args.config)
     scenario = make_scenario(cfg, args.scenario, args.seed)
@@ -73,34 +93,37 @@ def run(args: argparse.Namespace) -> int:
         opts = SitlOptions.from_config(cfg)
         if args.faults is not None:
             overrides["faults"] = FaultSpec.parse(args.faults)
+        if args.param:
+            overrides["params"] = tuple(parse_param(text) for text in args.param)
         opts = replace(opts, **overrides)  # type: ignore[arg-type]  # checked in __post_init__
+        sitl = SitlAutopilot(cfg, scenario, opts)  # checks the parameters
     except ValueError as exc:
         raise ConfigError(f"companion sitl: {exc}") from exc
     try:
-        return asyncio.run(_serve(cfg, scenario, opts, args.status_interval_s))
+        return asyncio.run(_serve(sitl, args))
     except OSError as exc:
         print(f"companion sitl: cannot open the link: {exc}", file=sys.stderr)
         return 1
 
 
-async def _serve(
-    cfg: Config, scenario: Scenario, opts: SitlOptions, status_interval_s: float
-) -> int:
-    from sim.sitl import SitlAutopilot
+async def _serve(sitl: SitlAutopilot, args: argparse.Namespace) -> int:
+    from sim.sitl.control import serve_control
 
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, stop.set)
-    sitl = SitlAutopilot(cfg, scenario, opts)
     await sitl.start()
+    control = asyncio.create_task(serve_control(sitl.inject)) if args.control_stdin else None
+    status_interval_s = args.status_interval_s
     try:
         o = sitl.opts
+        scenario = sitl.scenario
         gcs = f", ground station on {o.host}:{o.gcs_port}" if o.gcs_port else ""
         print(
             f"sitl: up; connect MAVSDK with {sitl.client_url} "
             f"(or udpout://{o.host}:{sitl.local_port}){gcs}; "
-            f"scenario {scenario.name}, speed x{o.speed_factor:g}, "
+            f"scenario {scenario.name if scenario else '-'}, speed x{o.speed_factor:g}, "
             f"faults: {str(o.faults) or 'none'}",
             flush=True,
         )
@@ -110,17 +133,32 @@ async def _serve(
                 async with asyncio.timeout(timeout):
                     await stop.wait()
             if not stop.is_set():
-                s = sitl.vehicle_state()
-                print(
-                    f"sitl: t={s.sim_time_s:7.1f} s {s.mode:<8} "
-                    f"{'armed' if s.armed else 'disarmed':<8} {s.landed_state:<9} "
-                    f"x={s.x_m:5.2f} y={s.y_m:5.2f} alt={max(0.0, -s.down_m):4.2f} m "
-                    f"battery {s.battery_remaining:4.0%} gas {s.gas_reading:.3f}",
-                    flush=True,
-                )
+                _print_status(sitl, args.status_json)
     finally:
+        if control is not None:
+            control.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await control
         await sitl.stop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
     print("sitl: stopped", flush=True)
     return 0
+
+
+def _print_status(sitl: SitlAutopilot, as_json: bool) -> None:
+    s = sitl.vehicle_state()
+    if as_json:
+        fields = {
+            k: None if isinstance(v, float) and not math.isfinite(v) else v
+            for k, v in dataclasses.asdict(s).items()
+        }
+        print(json.dumps(fields, allow_nan=False), flush=True)
+        return
+    print(
+        f"sitl: t={s.sim_time_s:7.1f} s {s.mode:<8} "
+        f"{'armed' if s.armed else 'disarmed':<8} {s.landed_state:<9} "
+        f"x={s.x_m:5.2f} y={s.y_m:5.2f} alt={max(0.0, -s.down_m):4.2f} m "
+        f"battery {s.battery_remaining:4.0%} gas {s.gas_reading:.3f}",
+        flush=True,
+    )

@@ -12,8 +12,16 @@ An unmodified MAVSDK client accepts it as PX4 (see shared MAVLINK.md). Public in
 
 from sim.sitl.autopilot import SitlAutopilot, VehicleState
 from sim.sitl.faults import FaultSpec
-from sim.sitl.options import SitlOptions
+from sim.sitl.options import SitlOptions, parse_param
 from sim.sitl.thread import SitlThread
 from sim.sitl.world_feed import WorldModel
 
-__all__ = ["FaultSpec", "SitlAutopilot", "SitlOptions", "SitlThread", "VehicleState", "WorldModel"]
+__all__ = [
+    "FaultSpec",
+    "SitlAutopilot",
+    "SitlOptions",
+    "SitlThread",
+    "VehicleState",
+    "WorldModel",
+    "parse_param",
+]

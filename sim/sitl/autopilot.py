@@ -89,6 +89,7 @@ class SitlAutopilot:
     ) -> None:
         self.cfg = cfg
         self.opts = opts if opts is not None else SitlOptions.from_config(cfg)
+        self._px4_params()  # a bad ``params`` option fails here, before anything starts
         self._scenario = scenario
         self._world = world
         self._task: asyncio.Task[None] | None = None
@@ -385,18 +386,7 @@ class SitlAutopilot:
         self.clock = SimClock(o.speed_factor)
         self.faults = FaultState.from_spec(o.faults)
         self.airframe_xy_speed_mps = cfg.vehicle.max_speed_mps
-        z_speed = o.vertical_speed_mps or cfg.vehicle.max_speed_mps
-        self.params = px4_params(
-            takeoff_alt_m=cfg.arena.altitude_m,
-            xy_speed_mps=cfg.vehicle.max_speed_mps,
-            z_speed_mps=z_speed,
-            yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
-            offboard_loss_s=1.0,
-            disarm_land_s=o.disarm_land_s,
-            disarm_preflight_s=o.disarm_preflight_s,
-            battery_low=o.battery_low_fraction,
-            battery_critical=o.battery_critical_fraction,
-        )
+        self.params = self._px4_params()
         north, east = arena_to_ned(cfg.arena, *self._start_xy())
         home = (north, east, 0.0)
         self.dyn = QballDynamics(
@@ -440,6 +430,24 @@ class SitlAutopilot:
         )
         assert self._world is not None
         self.feed = WorldFeed(self._world, cfg.arena, cfg.sensors.mavlink, self.faults)
+
+    def _px4_params(self) -> ParamTable:
+        """The parameter table with ``opts.params`` applied (ValueError names a bad one)."""
+        o, cfg = self.opts, self.cfg
+        table = px4_params(
+            takeoff_alt_m=cfg.arena.altitude_m,
+            xy_speed_mps=cfg.vehicle.max_speed_mps,
+            z_speed_mps=o.vertical_speed_mps or cfg.vehicle.max_speed_mps,
+            yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
+            offboard_loss_s=1.0,
+            disarm_land_s=o.disarm_land_s,
+            disarm_preflight_s=o.disarm_preflight_s,
+            battery_low=o.battery_low_fraction,
+            battery_critical=o.battery_critical_fraction,
+        )
+        for name, value in o.params:
+            table.set_checked(name, value)
+        return table
 
     def _rate_scale(self, name: str) -> float:
         return 1.0 if name == "HEARTBEAT" else self.opts.telemetry_rate_scale

@@ -1,5 +1,6 @@
 """PX4's commander, reduced to what a companion computer meets: arming, modes, takeoff,
-land, return, the offboard rules and their failsafe, auto-disarm, battery warnings.
+land, return, the offboard rules and their failsafe (the mode COM_OBL_RC_ACT names),
+auto-disarm, battery warnings.
 
 Timers are in simulated seconds (PX4's own clock): COM_OF_LOSS_T, COM_DISARM_LAND,
 COM_DISARM_PRFLT. One exception keeps an unmodified MAVSDK client flying at a high speed
@@ -40,6 +41,17 @@ FORCE_MAGIC = 21196
 AIRBORNE_ALTITUDE_M = 0.05
 ARRIVED_M = 0.05
 TAKEOFF_DONE_M = 0.02  # PX4 switches to loiter this close to the takeoff altitude
+
+#: COM_OBL_RC_ACT -> the mode PX4's offboard-loss failsafe switches to (PX4's values; 6
+#: terminate and 7 disarm are not simulated, the stand-in's parameter range stops at 5).
+OFFBOARD_LOSS_ACTIONS: dict[int, tuple[Px4Mode, str]] = {
+    0: (Px4Mode.POSCTL, "switching to Position mode"),
+    1: (Px4Mode.ALTCTL, "switching to Altitude mode"),
+    2: (Px4Mode.MANUAL, "switching to Manual mode"),
+    3: (Px4Mode.RETURN_TO_LAUNCH, "returning to launch"),
+    4: (Px4Mode.LAND, "landing"),
+    5: (Px4Mode.HOLD, "holding"),
+}
 
 
 class LandedState(IntEnum):
@@ -266,12 +278,7 @@ class Commander:
                 and self.intended_mode is Px4Mode.OFFBOARD
                 and not self.setpoint_fresh(now_s, wall_s)
             ):
-                self._hold = self._estimate()
-                self.failsafe = True
-                self._set_mode(Px4Mode.POSCTL)
-                self._announce(
-                    MAV_SEVERITY_CRITICAL, "Failsafe activated: switching to Position mode"
-                )
+                self._offboard_lost()
             if self.mode is Px4Mode.TAKEOFF:
                 if abs(self.dyn.estimate[2] - self._takeoff_target[2]) < TAKEOFF_DONE_M:
                     self._enter(Px4Mode.HOLD, hold=self._takeoff_target)
@@ -283,6 +290,16 @@ class Commander:
         elif self.mode in (Px4Mode.LAND, Px4Mode.TAKEOFF, Px4Mode.RETURN_TO_LAUNCH):
             self._enter(Px4Mode.HOLD)
         self._battery_warnings()
+
+    def _offboard_lost(self) -> None:
+        """PX4's offboard-loss failsafe: the mode COM_OBL_RC_ACT names (the user's intention,
+        OFFBOARD, is kept: setpoints coming back return the vehicle to it)."""
+        mode, what = OFFBOARD_LOSS_ACTIONS[int(self.params.get("COM_OBL_RC_ACT"))]
+        self._hold = self._estimate()
+        self._rtl_descending = False
+        self.failsafe = True
+        self._set_mode(mode)
+        self._announce(MAV_SEVERITY_CRITICAL, f"Failsafe activated: {what}")
 
     def _update_airborne(self, now_s: float) -> None:
         if not self.airborne and self.dyn.altitude_m > AIRBORNE_ALTITUDE_M:

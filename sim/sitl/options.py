@@ -14,7 +14,8 @@ class SitlOptions:
     """One run's link, timing, vehicle and fault settings (units in the names).
 
     ``SitlOptions.from_config(cfg, port=..., ...)`` takes the ``[sitl]`` section and
-    overrides; the bare constructor gives the same defaults as SitlConfig.
+    overrides; the bare constructor gives the same defaults as SitlConfig. ``params`` (not
+    in the config: ``companion sitl --param NAME=VALUE``) sets PX4 parameters at start.
     """
 
     host: str = "127.0.0.1"
@@ -46,6 +47,8 @@ class SitlOptions:
     battery_capacity_mah: float = 2500.0
     battery_low_fraction: float = 0.15
     battery_critical_fraction: float = 0.07
+    #: PX4 parameters set at start, e.g. (("COM_OBL_RC_ACT", 4),): offboard loss lands
+    params: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not 0.0 < self.speed_factor <= 20.0:
@@ -65,3 +68,15 @@ class SitlOptions:
         known = {f.name for f in fields(cls)}
         opts = cls(**{k: v for k, v in data.items() if k in known})
         return replace(opts, **overrides) if overrides else opts
+
+
+def parse_param(text: str) -> tuple[str, float]:
+    """``"NAME=VALUE"`` (``companion sitl --param``) -> (NAME, VALUE); ValueError if not."""
+    name, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = float("nan")
+    if not sep or not name.strip() or number != number:
+        raise ValueError(f"--param {text!r}: expected NAME=NUMBER, e.g. COM_OBL_RC_ACT=4")
+    return name.strip().upper(), number

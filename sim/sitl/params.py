@@ -84,6 +84,20 @@ class ParamTable:
             param.value = candidate
         return param
 
+    def set_checked(self, name: str, value: float) -> None:
+        """Set a parameter by value (the stand-in's ``params`` option); ValueError for an
+        unknown name, a value outside its range or a fraction given to an INT32."""
+        param = self.by_name(name)
+        if param is None:
+            raise ValueError(f"unknown parameter {name!r}")
+        if not (math.isfinite(value) and param.min_value <= value <= param.max_value):
+            raise ValueError(
+                f"{name} = {value:g} is outside {param.min_value:g}..{param.max_value:g}"
+            )
+        if param.param_type == MAV_PARAM_TYPE_INT32 and value != int(value):
+            raise ValueError(f"{name} is an integer parameter, got {value:g}")
+        self.set_value(name, value)
+
     def set_value(self, name: str, value: float) -> None:
         param = self._params[self._index[name]]
         param.value = int(value) if param.param_type == MAV_PARAM_TYPE_INT32 else float(value)
@@ -117,7 +131,7 @@ def px4_params(
             Param("COM_DISARM_LAND", disarm_land_s, real, -1.0, 20.0),
             Param("COM_DISARM_PRFLT", disarm_preflight_s, real, -1.0, 20.0),
             Param("COM_FAIL_ACT_T", 5.0, real, 0.0, 25.0),
-            Param("COM_OBL_RC_ACT", 0, i32, 0, 7),
+            Param("COM_OBL_RC_ACT", 0, i32, 0, 5),  # 6, 7 (terminate, disarm): not simulated
             Param("COM_OF_LOSS_T", offboard_loss_s, real, 0.0, 60.0),
             Param("COM_RC_IN_MODE", 1, i32, 0, 4),
             Param("MAV_SYS_ID", 1, i32, 1, 250),

@@ -35,7 +35,8 @@ def parse_control_line(line: str) -> tuple[str, dict[str, Any]] | None:
     words = line.split("#", 1)[0].split()
     if not words:
         return None
-    fault, kwargs = words[0], {}
+    fault = words[0]
+    kwargs: dict[str, Any] = {}
     for word in words[1:]:
         key, sep, value = word.partition("=")
         if not sep or not key or not value:

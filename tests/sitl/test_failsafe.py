@@ -93,3 +93,51 @@ def test_offboard_start_is_refused_when_no_setpoint_reached_the_autopilot(
     err, state = asyncio.run(main())
     assert "COMMAND_DENIED" in str(err)
     assert state.mode == "HOLD"
+
+
+@pytest.mark.parametrize(
+    ("action", "mode", "ends_on_ground"), [(4, "LAND", True), (5, "HOLD", False)]
+)
+def test_offboard_loss_switches_to_the_mode_com_obl_rc_act_names(
+    cfg: Any, make_opts: Any, sitl_env: Any, action: int, mode: str, ends_on_ground: bool
+) -> None:
+    """The companion gone for good (no setpoint ever again): PX4's offboard-loss failsafe
+    flies the vehicle per COM_OBL_RC_ACT; 4 lands it and auto-disarm follows."""
+    k = 5.0
+
+    async def main() -> Any:
+        opts = make_opts(
+            cfg, speed_factor=k, vertical_speed_mps=0.3, params=(("COM_OBL_RC_ACT", action),)
+        )
+        async with sitl_env.running(cfg, opts) as sitl, sitl_env.client(sitl.client_url) as c:
+            await _hover_in_offboard(c, k)
+            sitl.inject("drop_setpoints")  # for good
+            await c.wait_until(c.telemetry.flight_mode, lambda m: m.name != "OFFBOARD", 5.0)
+            texts = sitl_env.Recorder(c, ["STATUSTEXT"])
+            if ends_on_ground:
+                await c.wait_until(c.telemetry.armed, lambda armed: not armed, 20.0)
+            else:
+                await asyncio.sleep(2.0)
+            await texts.close()
+            return sitl.vehicle_state(), await c.telemetry.flight_mode()
+
+    state, seen_mode = asyncio.run(main())
+    assert state.failsafe is not ends_on_ground  # a landing's disarm ends the failsafe
+    if ends_on_ground:
+        assert state.landed_state == "ON_GROUND" and not state.armed
+    else:
+        assert state.mode == mode and seen_mode == FlightMode.HOLD
+        assert state.armed and state.landed_state == "IN_AIR"
+        assert state.intended_mode == "OFFBOARD"  # PX4 keeps the user's intention
+
+
+def test_a_parameter_option_outside_its_range_or_unknown_is_refused(cfg: Any) -> None:
+    from sim.sitl import SitlAutopilot, SitlOptions
+
+    for params, words in (
+        ((("COM_OBL_RC_ACT", 7),), "outside 0..5"),
+        ((("COM_OBL_RC_ACT", 2.5),), "integer"),
+        ((("NO_SUCH_PARAM", 1),), "unknown parameter 'NO_SUCH_PARAM'"),
+    ):
+        with pytest.raises(ValueError, match=words):
+            SitlAutopilot(cfg, opts=SitlOptions(params=params))

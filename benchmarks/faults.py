@@ -426,13 +426,16 @@ async def run_matrix(
             await fly_once(run, cfg)
         return judge(run, cfg)
 
-    for fault in faults:  # one fault's missions in parallel (up to --jobs), rows in order
-        runs = [
-            Run(fault, scenario, seed, base_dir / fault.name / f"{scenario}-{seed}")
-            for scenario, seed in MISSIONS[:missions]
+    # Every run shares the gate (so --jobs 2 keeps two running); rows come out in order.
+    tasks = [
+        [
+            asyncio.create_task(one(Run(fault, sc, seed, base_dir / fault.name / f"{sc}-{seed}")))
+            for sc, seed in MISSIONS[:missions]
         ]
-        outcomes = await asyncio.gather(*(one(r) for r in runs))
-        emit(row(fault, list(outcomes), prov))
+        for fault in faults
+    ]
+    for fault, runs in zip(faults, tasks, strict=True):
+        emit(row(fault, list(await asyncio.gather(*runs)), prov))
 
 
 def main() -> int:

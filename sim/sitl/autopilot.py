@@ -256,7 +256,8 @@ class SitlAutopilot:
         ``battery_low``, ``drain`` (factor), ``reject_offboard`` / ``reject_arm`` (n, default 1),
         ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` (duration_s, default
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
-        default "POSCTL"), ``clear`` (end every live fault).
+        default "POSCTL"), ``battery_swap`` (a full battery; disarmed only: a soak flies one
+        stand-in many times), ``clear`` (end every live fault).
         """
         try:
             self._inject(fault, kw)
@@ -287,6 +288,11 @@ class SitlAutopilot:
             self.dyn.glitch(float(kw.get("north_m", 0.0)), float(kw.get("east_m", 0.0)))
         elif fault == "pilot_takeover":
             self.commander.pilot_takeover(Px4Mode[str(kw.get("mode", "POSCTL"))])
+        elif fault == "battery_swap":
+            if self.commander.armed:
+                raise ValueError("battery_swap: the vehicle is armed (swap on the ground)")
+            self.battery.charge = 1.0
+            self.commander.battery_swapped()
         elif fault == "clear":
             self.faults.clear()
             self.battery.drain_factor = 1.0

@@ -338,6 +338,10 @@ class Commander:
             self._battery_warned = 1
             self._announce(MAV_SEVERITY_WARNING, "Low battery level! Return advised")
 
+    def battery_swapped(self) -> None:
+        """A full battery again: the low / critical warnings may come again."""
+        self._battery_warned = 0
+
     def force_low_battery(self) -> None:
         """The low-battery fault: the charge drops just under BAT_LOW_THR."""
         self.battery.charge = min(self.battery.charge, self.params.get("BAT_LOW_THR") - 1e-3)

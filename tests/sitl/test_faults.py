@@ -279,3 +279,23 @@ def test_scheduled_glitch_low_battery_and_cut_happen_at_their_simulated_times(
     assert r["sent_cut"] > r["sent_before"]  # streaming until 2 s ...
     assert r["sent_end"] == r["sent_cut"]  # ... and nothing during the cut
     assert r["dropped_end"] > r["dropped_cut"] + 100
+
+
+def test_a_battery_swap_is_a_full_pack_on_the_ground_and_refused_when_armed(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    async def main() -> list[float]:
+        async with sitl_env.running(cfg, make_opts(cfg, speed_factor=K)) as sitl:
+            sitl.inject("battery_low")
+            charges = [sitl.vehicle_state().battery_remaining]
+            sitl.inject("battery_swap")
+            charges.append(sitl.vehicle_state().battery_remaining)
+            sim_s, wall_s = sitl.now()
+            sitl.commander.request_arm(sim_s, wall_s)
+            assert sitl.vehicle_state().armed
+            with pytest.raises(ValueError, match="armed"):
+                sitl.inject("battery_swap")
+            return charges
+
+    low, full = asyncio.run(main())
+    assert low < cfg.sitl.battery_low_fraction and full == 1.0

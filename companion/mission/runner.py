@@ -292,14 +292,20 @@ class MissionRunner:
         vehicle = self.vehicle
         height_m = self._height_m
         refused = Ending(Status.ABORTED, "takeoff_refused", EndAction.LAND)
+        by_action = self.cfg.vehicle.takeoff == "action"
+        if by_action:
+            # Before arming: a parameter write can take seconds on a lossy link, and PX4
+            # disarms an armed vehicle that has not taken off after COM_DISARM_PRFLT.
+            await self._with_retries(
+                "set_takeoff_altitude",
+                lambda: vehicle.set_takeoff_altitude(height_m),
+                Ending(Status.ABORTED, "takeoff_refused", EndAction.DISARM),
+            )
         await self._with_retries(
             "arm", vehicle.arm, Ending(Status.ABORTED, "arm_refused", EndAction.DISARM)
         )
         self.control.airborne = True  # from here on, an ending lands
-        if self.cfg.vehicle.takeoff == "action":
-            await self._with_retries(
-                "set_takeoff_altitude", lambda: vehicle.set_takeoff_altitude(height_m), refused
-            )
+        if by_action:
             await self._with_retries("takeoff", vehicle.takeoff, refused)
             await self._wait_height(height_m)
             await self._engage_offboard()

@@ -261,3 +261,16 @@ def test_sigterm_with_on_signal_hold_leaves_the_vehicle_hovering_in_hold(
     assert flight.summary["stop_reason"] == "sigterm"
     assert flight.phases()[-2:] == ["finish", "hold"]
     assert flight.after.mode == "HOLD" and flight.after.armed
+
+
+def test_a_slow_link_between_arming_and_takeoff_does_not_let_px4_disarm_first(
+    qball: Config, tmp_path: Path
+) -> None:
+    """600 ms each way: the takeoff altitude (a parameter write, a round trip or more) is
+    set before arming, so the takeoff command reaches the autopilot well within
+    COM_DISARM_PRFLT (10 s, 2 s of wall time at 5x) of the arming; set after it, PX4 had
+    auto-disarmed and refused the takeoff."""
+    flight = fly(short(qball, 1), tmp_path, faults="latency_ms=600")
+    assert flight.summary["status"] == "completed", flight.summary["stop_reason"]
+    assert "takeoff" not in [r["command"] for r in flight.failsafes("command")]
+    assert landed(flight)

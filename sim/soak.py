@@ -2,10 +2,12 @@
 
 ``soak_batch`` flies the batch simulator (sim/batch.py) ``n`` times; ``soak_mavsdk`` flies
 the real app (``fly_mission``, real mavsdk) ``n`` times on one event loop against one
-in-process stand-in. After each mission a ``Snapshot`` counts the process's resident
-memory, threads, open file descriptors (sockets among them) and, on the loop, the asyncio
-tasks still alive. A leak shows as a count that grows from mission to mission; the first
-mission's snapshot is the baseline (libraries load, caches fill, mavsdk starts its pools).
+stand-in (a ``companion sitl`` child process, so that its world's growing history and its
+threads are not counted as the app's). After each mission a ``Snapshot`` counts the
+process's resident memory, threads, open file descriptors (sockets among them) and, on the
+loop, the asyncio tasks still alive. A leak shows as a count that grows from mission to
+mission; the first mission's snapshot is the baseline (libraries load, caches fill, mavsdk
+starts its pools).
 
 benchmarks/soak.py prints the figures; tests/integration/test_soak.py asserts no leak over
 a few missions.
@@ -14,9 +16,13 @@ a few missions.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import gc
+import json
 import os
+import signal
 import socket
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -125,54 +131,116 @@ def soak_mavsdk(
     speed_factor: float = 5.0,
     on_snapshot: Callable[[Snapshot], None] | None = None,
 ) -> list[Snapshot]:
-    """``n`` flights of the real app, one event loop, one stand-in (exp1's world)."""
+    """``n`` flights of the real app on one event loop against one stand-in (exp1's
+    world), a ``companion sitl`` child process: this process then holds the app alone."""
+    from companion.commands.check_config import config_toml
     from companion.mission.flight import fly_mission
     from companion.vehicle.mavsdk_logs import route_mavsdk_logs
-    from sim.scenarios import make_scenario
-    from sim.sitl import SitlOptions, SitlThread
 
     route_mavsdk_logs()
-    world = make_scenario(cfg, "exp1")
-    opts = SitlOptions.from_config(
-        cfg,
-        port=free_udp_port(),
-        client_port=free_udp_port(),
-        gcs_port=None,
-        speed_factor=speed_factor,
-        seed=world.seed,
-    )
+    log_dir.mkdir(parents=True, exist_ok=True)
+    client_port = free_udp_port()
+    config_path = log_dir / "sitl.toml"
+    config_path.write_text(config_toml(cfg), encoding="utf-8")
+    flight_cfg = cfg.with_overrides(vehicle={"connection_url": f"udpin://127.0.0.1:{client_port}"})
     out: list[Snapshot] = []
-    with SitlThread(cfg, world, opts) as sitl:
-        flight_cfg = cfg.with_overrides(vehicle={"connection_url": sitl.client_url})
 
-        async def main() -> None:
-            me = asyncio.current_task()
+    async def main() -> None:
+        async with SitlProcess(config_path, client_port, speed_factor) as sitl:
+            mine = {asyncio.current_task(), sitl.reader}
             for i in range(n):
-                await _wait_on_ground(sitl)
-                await asyncio.to_thread(sitl.inject, "battery_swap")  # a full pack each time
+                await sitl.wait_on_ground()
+                await sitl.inject("battery_swap")  # a full pack for every flight
                 t0 = time.monotonic()
                 result = await fly_mission(
                     flight_cfg, log_dir=log_dir / f"m{i:03d}", handle_signals=False
                 )
                 await asyncio.sleep(0.5)  # cancelled callbacks run, idle threads exit
-                tasks = len([t for t in asyncio.all_tasks() if t is not me])
+                tasks = len(asyncio.all_tasks() - mine)
                 snap = snapshot(i, str(result.summary["status"]), time.monotonic() - t0, tasks)
                 out.append(snap)
                 if on_snapshot is not None:
                     on_snapshot(snap)
 
-        asyncio.run(main())
+    asyncio.run(main())
     return out
 
 
-async def _wait_on_ground(sitl: Any, timeout_s: float = 60.0) -> None:
-    """The last flight's vehicle down and disarmed (PX4's auto-disarm after landing)."""
-    async with asyncio.timeout(timeout_s):
-        while True:
-            state = await asyncio.to_thread(sitl.vehicle_state)
-            if state.landed_state == "ON_GROUND" and not state.armed:
-                return
-            await asyncio.sleep(0.1)
+class SitlProcess:
+    """``companion sitl`` as a child process (exp1), driven through its stdin control and
+    read through its JSON status lines."""
+
+    def __init__(self, config_path: Path, client_port: int, speed_factor: float) -> None:
+        self._cmd = [
+            sys.executable, "-m", "companion.cli", "sitl", "--config", str(config_path),
+            "--scenario", "exp1", "--speed-factor", f"{speed_factor:g}", "--port", "0",
+            "--client-port", str(client_port), "--gcs-port", "0", "--status-json",
+            "--status-interval-s", "0.2", "--control-stdin",
+        ]  # fmt: skip
+        self._proc: asyncio.subprocess.Process | None = None
+        self.reader: asyncio.Task[None] | None = None
+        self.state: dict[str, Any] = {}
+        self.lines: list[str] = []
+
+    async def __aenter__(self) -> SitlProcess:
+        self._proc = await asyncio.create_subprocess_exec(
+            *self._cmd,
+            stdin=asyncio.subprocess.PIPE,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.DEVNULL,
+        )
+        self.reader = asyncio.create_task(self._read())
+        await self._until(lambda: any(line.startswith("sitl: up") for line in self.lines), 60.0)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        proc = self._proc
+        if proc is not None and proc.returncode is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                async with asyncio.timeout(15.0):
+                    await proc.wait()
+            except TimeoutError:
+                proc.kill()
+                await proc.wait()
+        if self.reader is not None:
+            self.reader.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self.reader
+
+    async def _read(self) -> None:
+        assert self._proc is not None and self._proc.stdout is not None
+        while line := await self._proc.stdout.readline():
+            text = line.decode("utf-8", "replace").strip()
+            if text.startswith("{"):
+                self.state = json.loads(text)
+            else:
+                self.lines.append(text)
+
+    async def _until(self, condition: Callable[[], bool], timeout_s: float) -> None:
+        async with asyncio.timeout(timeout_s):
+            while not condition():
+                if self._proc is not None and self._proc.returncode is not None:
+                    raise RuntimeError(f"companion sitl exited ({self._proc.returncode})")
+                await asyncio.sleep(0.05)
+
+    async def inject(self, line: str) -> None:
+        """One control line; waits for the stand-in's answer (RuntimeError if refused)."""
+        assert self._proc is not None and self._proc.stdin is not None
+        seen = len(self.lines)
+        self._proc.stdin.write(line.encode() + b"\n")
+        await self._proc.stdin.drain()
+        await self._until(lambda: len(self.lines) > seen, 10.0)
+        answer = self.lines[seen]
+        if not answer.startswith("sitl: injected"):
+            raise RuntimeError(answer)
+
+    async def wait_on_ground(self, timeout_s: float = 60.0) -> None:
+        """The last flight's vehicle down and disarmed (PX4's auto-disarm after landing)."""
+        await self._until(
+            lambda: self.state.get("landed_state") == "ON_GROUND" and not self.state["armed"],
+            timeout_s,
+        )
 
 
 def growth(snaps: list[Snapshot]) -> dict[str, Any]:

@@ -23,7 +23,7 @@ def test_missions_through_mavsdk_on_one_loop_and_one_stand_in_leak_nothing(
     cfg = qball.with_overrides(planner={"waypoint_budget": 2})
     snaps = soak_mavsdk(cfg, 3, tmp_path)
     assert [s.status for s in snaps] == ["completed"] * 3
-    assert snaps[0].sockets > 0 and snaps[0].threads > 1  # the stand-in's, at least
+    assert snaps[0].sockets > 0  # mavsdk's, at least: the counts see what they count
     assert leaks(snaps) == [], [s.as_dict() for s in snaps]
     assert all(s.tasks == 0 for s in snaps)
 

@@ -106,6 +106,7 @@ class SitlAutopilot:
     ) -> None:
         self.cfg = cfg
         self.opts = opts if opts is not None else SitlOptions.from_config(cfg)
+        self._param_table()  # a bad ``params`` option fails here, before anything starts
         self._scenario = scenario
         self._world = world
         self._task: asyncio.Task[None] | None = None
@@ -285,7 +286,8 @@ class SitlAutopilot:
         ``gas_nan`` / ``gas_stuck`` / ``gas_dropout`` / ``wind_missing`` / ``battery_unknown``
         (duration_s, default
         for ever), ``glitch`` (north_m, east_m), ``pilot_takeover`` (mode: a Px4Mode name,
-        default "POSCTL"; ArduPilot: a CopterMode name, default "LOITER"), ``clear`` (end
+        default "POSCTL"; ArduPilot: a CopterMode name, default "LOITER"), ``battery_swap`` (a
+        full battery; disarmed only: a soak flies one stand-in many times), ``clear`` (end
         every live fault).
         """
         try:
@@ -322,6 +324,11 @@ class SitlAutopilot:
                 c.pilot_takeover(c.mode_by_name(str(kw.get("mode", default))))
             else:
                 c.pilot_takeover(c.mode_by_name(str(kw.get("mode", default))))
+        elif fault == "battery_swap":
+            if self.commander.armed:
+                raise ValueError("battery_swap: the vehicle is armed (swap on the ground)")
+            self.battery.charge = 1.0
+            self.commander.battery_swapped()
         elif fault == "clear":
             self.faults.clear()
             self.battery.drain_factor = 1.0
@@ -438,29 +445,8 @@ class SitlAutopilot:
         dyn_rng, self._link_rng, tel_rng = root.spawn(3)
         self.clock = SimClock(o.speed_factor)
         self.faults = FaultState.from_spec(o.faults)
-        xy_speed = o.xy_speed_max_mps or cfg.vehicle.max_speed_mps
-        self.airframe_xy_speed_mps = max(xy_speed, cfg.vehicle.max_speed_mps)
-        z_speed = o.vertical_speed_mps or cfg.vehicle.max_speed_mps
-        if self.ardupilot:
-            self.params = ardupilot_params(
-                xy_speed_mps=xy_speed,
-                z_speed_mps=z_speed,
-                yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
-                disarm_delay_s=o.disarm_delay_s,
-                stream_rates_hz=o.stream_rates_hz,
-            )
-        else:
-            self.params = px4_params(
-                takeoff_alt_m=cfg.arena.altitude_m,
-                xy_speed_mps=xy_speed,
-                z_speed_mps=z_speed,
-                yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
-                offboard_loss_s=1.0,
-                disarm_land_s=o.disarm_land_s,
-                disarm_preflight_s=o.disarm_preflight_s,
-                battery_low=o.battery_low_fraction,
-                battery_critical=o.battery_critical_fraction,
-            )
+        self.airframe_xy_speed_mps = max(self._xy_speed_mps(), cfg.vehicle.max_speed_mps)
+        self.params = self._param_table()
         north, east = arena_to_ned(cfg.arena, *self._start_xy())
         home = (north, east, o.height_bias_m)  # the local z the estimator reports on the ground
         self.dyn = QballDynamics(
@@ -533,6 +519,39 @@ class SitlAutopilot:
         if self.faults.active(self.faults.wind_missing, self.clock.sim_s()):
             return None
         return self.feed.last_wind_ned
+
+    def _xy_speed_mps(self) -> float:
+        return self.opts.xy_speed_max_mps or self.cfg.vehicle.max_speed_mps
+
+    def _param_table(self) -> ParamTable:
+        """The flavour's parameter table with ``opts.params`` applied (ValueError names a
+        bad one)."""
+        o, cfg = self.opts, self.cfg
+        xy_speed = self._xy_speed_mps()
+        z_speed = o.vertical_speed_mps or cfg.vehicle.max_speed_mps
+        if o.autopilot == "ardupilot":
+            params = ardupilot_params(
+                xy_speed_mps=xy_speed,
+                z_speed_mps=z_speed,
+                yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
+                disarm_delay_s=o.disarm_delay_s,
+                stream_rates_hz=o.stream_rates_hz,
+            )
+        else:
+            params = px4_params(
+                takeoff_alt_m=cfg.arena.altitude_m,
+                xy_speed_mps=xy_speed,
+                z_speed_mps=z_speed,
+                yaw_rate_degps=cfg.vehicle.max_yaw_rate_degps,
+                offboard_loss_s=1.0,
+                disarm_land_s=o.disarm_land_s,
+                disarm_preflight_s=o.disarm_preflight_s,
+                battery_low=o.battery_low_fraction,
+                battery_critical=o.battery_critical_fraction,
+            )
+        for name, value in o.params:  # ``companion sitl --param``
+            params.set_checked(name, value)
+        return params
 
     def _rate_scale(self, name: str) -> float:
         return 1.0 if name == "HEARTBEAT" else self.opts.telemetry_rate_scale

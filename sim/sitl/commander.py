@@ -1,5 +1,6 @@
 """PX4's commander, reduced to what a companion computer meets: arming, modes, takeoff,
-land, return, the offboard rules and their failsafe, auto-disarm, battery warnings.
+land, return, the offboard rules and their failsafe (the mode COM_OBL_RC_ACT names),
+auto-disarm, battery warnings.
 
 Timers are in simulated seconds (PX4's own clock): COM_OF_LOSS_T, COM_DISARM_LAND,
 COM_DISARM_PRFLT. One exception keeps an unmodified MAVSDK client flying at a high speed
@@ -42,6 +43,17 @@ FORCE_MAGIC = 21196
 AIRBORNE_ALTITUDE_M = 0.05
 ARRIVED_M = 0.05
 TAKEOFF_DONE_M = 0.02  # PX4 switches to loiter this close to the takeoff altitude
+
+#: COM_OBL_RC_ACT -> the mode PX4's offboard-loss failsafe switches to (PX4's values; 6
+#: terminate and 7 disarm are not simulated, the stand-in's parameter range stops at 5).
+OFFBOARD_LOSS_ACTIONS: dict[int, tuple[Px4Mode, str]] = {
+    0: (Px4Mode.POSCTL, "switching to Position mode"),
+    1: (Px4Mode.ALTCTL, "switching to Altitude mode"),
+    2: (Px4Mode.MANUAL, "switching to Manual mode"),
+    3: (Px4Mode.RETURN_TO_LAUNCH, "returning to launch"),
+    4: (Px4Mode.LAND, "landing"),
+    5: (Px4Mode.HOLD, "holding"),
+}
 
 
 class LandedState(IntEnum):
@@ -118,6 +130,10 @@ class CommanderCore:
     def force_low_battery(self) -> None:
         """The low-battery fault: the charge drops just under the low threshold."""
         self.battery.charge = min(self.battery.charge, self.battery_thresholds()[0] - 1e-3)
+
+    def battery_swapped(self) -> None:
+        """A full battery again: the low / critical warnings may come again."""
+        self._battery_warned = 0
 
     def _update_airborne(self, now_s: float) -> None:
         if not self.airborne and self.dyn.altitude_m > AIRBORNE_ALTITUDE_M:
@@ -374,12 +390,7 @@ class Commander(CommanderCore):
                 and self.intended_mode is Px4Mode.OFFBOARD
                 and not self.setpoint_fresh(now_s, wall_s)
             ):
-                self._hold = self._estimate()
-                self.failsafe = True
-                self._set_mode(Px4Mode.POSCTL)
-                self._announce(
-                    MAV_SEVERITY_CRITICAL, "Failsafe activated: switching to Position mode"
-                )
+                self._offboard_lost()
             if self.mode is Px4Mode.TAKEOFF:
                 if abs(self.dyn.estimate[2] - self._takeoff_target[2]) < TAKEOFF_DONE_M:
                     self._enter(Px4Mode.HOLD, hold=self._takeoff_target)
@@ -391,6 +402,16 @@ class Commander(CommanderCore):
         elif self.mode in _PREVENT_ARMING:
             self._enter(self.after_disarm_mode if self._sticky else Px4Mode.HOLD)
         self._battery_warnings()
+
+    def _offboard_lost(self) -> None:
+        """PX4's offboard-loss failsafe: the mode COM_OBL_RC_ACT names (the user's intention,
+        OFFBOARD, is kept: setpoints coming back return the vehicle to it)."""
+        mode, what = OFFBOARD_LOSS_ACTIONS[int(self.params.get("COM_OBL_RC_ACT"))]
+        self._hold = self._estimate()
+        self._rtl_descending = False
+        self.failsafe = True
+        self._set_mode(mode)
+        self._announce(MAV_SEVERITY_CRITICAL, f"Failsafe activated: {what}")
 
     def _auto_disarm(self, now_s: float) -> None:
         if self.airborne:

@@ -39,6 +39,9 @@ class SitlOptions:
     * ``stream_rates_hz`` (ArduPilot): SR0_* at boot, e.g. {"POSITION": 10}; real default
       all 0 (almost no telemetry until the client asks);
     * ``disarm_delay_s`` (ArduPilot): DISARM_DELAY, auto-disarm on the ground (real: 10 s).
+
+    * ``params`` (not in the config: ``companion sitl --param NAME=VALUE``): autopilot
+      parameters set at start.
     """
 
     host: str = "127.0.0.1"
@@ -79,6 +82,8 @@ class SitlOptions:
     cold_start_s: float = 0.0
     stream_rates_hz: dict[str, float] = field(default_factory=dict)
     disarm_delay_s: int = 10
+    #: PX4 parameters set at start, e.g. (("COM_OBL_RC_ACT", 4),): offboard loss lands
+    params: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not 0.0 < self.speed_factor <= 20.0:
@@ -116,3 +121,15 @@ class SitlOptions:
         known = {f.name for f in fields(cls)}
         opts = cls(**{k: v for k, v in data.items() if k in known})
         return replace(opts, **overrides) if overrides else opts
+
+
+def parse_param(text: str) -> tuple[str, float]:
+    """``"NAME=VALUE"`` (``companion sitl --param``) -> (NAME, VALUE); ValueError if not."""
+    name, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = float("nan")
+    if not sep or not name.strip() or number != number:
+        raise ValueError(f"--param {text!r}: expected NAME=NUMBER, e.g. COM_OBL_RC_ACT=4")
+    return name.strip().upper(), number

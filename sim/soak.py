@@ -142,7 +142,12 @@ def soak_mavsdk(
     client_port = free_udp_port()
     config_path = log_dir / "sitl.toml"
     config_path.write_text(config_toml(cfg), encoding="utf-8")
-    flight_cfg = cfg.with_overrides(vehicle={"connection_url": f"udpin://127.0.0.1:{client_port}"})
+    # Each flight starts where the last one landed, as a board that flies again without
+    # being carried back would: the arena is placed on the vehicle ([arena] origin).
+    flight_cfg = cfg.with_overrides(
+        vehicle={"connection_url": f"udpin://127.0.0.1:{client_port}"},
+        arena={"origin": "vehicle"},
+    )
     out: list[Snapshot] = []
 
     async def main() -> None:

@@ -229,7 +229,9 @@ class EstimatorConfig(_Model):
 class PlannerConfig(_Model):
     """ISA and the integrated method (eqs. 6–12, 27–28)."""
 
-    name: Literal["gs", "sa", "ts", "isa", "isa-lmls", "surge-lmls"] = "isa-lmls"
+    name: Literal[
+        "gs", "sa", "ts", "isa", "isa-lmls", "surge-lmls", "infotaxis", "sai", "surge-cast"
+    ] = "isa-lmls"
     waypoint_budget: int = Field(30, ge=1, le=10_000)
     gamma_m: float = Field(0.30, gt=0.0, description="waypoint resolution (minimum spacing)")
     step_cap: float = Field(2.0, ge=1.0, le=5.0, description="longest step, in units of gamma")
@@ -343,6 +345,12 @@ class PlannerConfig(_Model):
     )
     surge_waypoint_budget: int = Field(
         60, ge=1, le=10_000, description="surge-lmls: its waypoint budget (legs are abandoned)"
+    )
+    info_directions: int = Field(
+        8, ge=3, le=64, description="infotaxis, sai: candidate waypoints gamma away, this many"
+    )
+    info_stop_bits: float = Field(
+        2.0, ge=0.0, description="infotaxis, sai: belief entropy (bits) that starts the passes"
     )
     survey: tuple[tuple[float, float], ...] = Field(
         ((1.0, 0.3), (1.7, 0.3), (1.7, 1.7), (0.3, 1.7), (0.3, 0.3)),

@@ -18,6 +18,9 @@ Planners (``planner`` argument, default ``settings.planner.name``):
 - ``gs``, ``sa``, ``ts``, ``isa``: the metaheuristics of section 4 alone (eqs. 9–12),
   no survey, fixed steps (see ``companion.planner.integrated``).
 - ``isa-lmls``: the paper's method (Fig. 7) with our additions (``variants.IsaLmls``).
+- ``surge-lmls``: the seeker in the wild (``planner/surge_lmls.py``).
+- ``infotaxis``, ``sai``, ``surge-cast``: the field's peers on the same bench
+  (``planner/infotaxis.py``, ``planner/sai.py``, ``planner/surge_cast.py``).
 
 Fig. 7 at every waypoint p_k (phase "seek"): [ψ_k] is the mean reading of the leg
 p_{k−1} → p_k, Δψ = ([ψ_k] − [ψ_{k−1}]) / ψ_max (eq. 6 on normalised readings), T_k =
@@ -47,12 +50,17 @@ from companion.estimator import (
     SourceEstimate,
 )
 from companion.planner.geofence import Geofence, Vec, unit
+from companion.planner.infotaxis import Infotaxis
+from companion.planner.sai import SpaceAwareInfotaxis
+from companion.planner.surge_cast import SurgeCast
 from companion.planner.surge_lmls import SurgeLmls
 from companion.planner.survey import Survey
 from companion.planner.variants import IsaLmls, Metaheuristic, PlannerVariant
 from companion.samples import Sample, Waypoint
 
-PLANNER_NAMES: tuple[str, ...] = ("gs", "sa", "ts", "isa", "isa-lmls", "surge-lmls")
+PLANNER_NAMES: tuple[str, ...] = (
+    "gs", "sa", "ts", "isa", "isa-lmls", "surge-lmls", "infotaxis", "sai", "surge-cast"
+)  # fmt: skip
 Phase = Literal["survey", "seek", "done"]
 SEEKER_STREAM = 0x5EE4  # a mission's seeker Generator: SeedSequence([scenario seed, SEEKER_STREAM])
 
@@ -96,6 +104,12 @@ def make_variant(name: str, settings: SeekerSettings) -> PlannerVariant:
         return IsaLmls(settings.planner, threshold)
     if name == "surge-lmls":
         return SurgeLmls(settings.planner)
+    if name == "infotaxis":
+        return Infotaxis(settings.planner)
+    if name == "sai":
+        return SpaceAwareInfotaxis(settings.planner)
+    if name == "surge-cast":
+        return SurgeCast(settings.planner)
     if name in ("gs", "sa", "ts", "isa"):
         return Metaheuristic(name, settings.planner, threshold)
     raise ValueError(f"unknown planner {name!r}; choose one of {', '.join(PLANNER_NAMES)}")

@@ -370,6 +370,17 @@ class LikelihoodMap:
         self._p = p
 
     # ---------------------------------------------------------------- answers
+    def nondetection_at(self, x_m: float, y_m: float) -> FloatArray:
+        """log γ (eq. 24) on the grid for a sample at (x, y) at the map's time (its last
+        sample's, with that sample's W), without taking it: the chance that a sample
+        there now detects nothing, per source cell (a planner's prediction; zeros before
+        any sample)."""
+        _finite(x_m=x_m, y_m=y_m)
+        if self._last is None:
+            return np.zeros(self.shape)
+        log_gamma = self._log_likelihood(self._last[0], x_m, y_m, detection=False)
+        return np.zeros(self.shape) if log_gamma is None else log_gamma
+
     def most_probable(self) -> tuple[float, float]:
         """Centre (x, y) of the most probable cell (the first one on ties, row-major)."""
         iy, ix = np.unravel_index(int(np.argmax(self._p)), self.shape)

@@ -41,12 +41,8 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from companion.config import PlannerConfig
-from companion.estimator import SourceEstimate, estimate_source
-from companion.estimator.reading_scale import ReadingScale
 from companion.planner.geofence import Geofence, Vec, rotate, unit
-from companion.planner.plume_end import pass_centre
-from companion.planner.refine import CrossingRefiner
-from companion.planner.variants import make_refiner, refine_point, strong_readings
+from companion.planner.variants import ScaleFree, ends_agree
 from companion.samples import Sample
 
 if TYPE_CHECKING:
@@ -109,15 +105,14 @@ def _nearer_end_first(path: list[Vec], p: Vec) -> list[Vec]:
     return path
 
 
-class SurgeLmls:
+class SurgeLmls(ScaleFree):
     """The ``surge-lmls`` planner variant (module docstring)."""
 
     name = "surge-lmls"
     uses_survey = False
 
     def __init__(self, pc: PlannerConfig) -> None:
-        self._pc = pc
-        self.scale = ReadingScale(pc.scale_k, pc.scale_min_samples, pc.scale_floor_quantile)
+        super().__init__(pc)
         self.mode: Mode = "search"
         self._sweep: list[Vec] = []
         self._sweep_rounds = 0
@@ -130,17 +125,8 @@ class SurgeLmls:
         self._cast_centre: Vec | None = None
         self._ends: list[Vec] = []
         self._lost_n = 0  # times the casts lost the plume since the last search
-        self.refiner: CrossingRefiner | None = None
-        self._strong = strong_readings(pc)
-
-    @property
-    def waypoint_budget(self) -> int:
-        return self._pc.surge_waypoint_budget
 
     # ------------------------------------------------------------------ input
-    def detects(self, reading: float) -> bool:
-        return self.scale.detects(reading)
-
     def observe(self, sample: Sample, detection: bool) -> bool:
         """Learn the scale; remember detections. True: abandon the current waypoint.
 
@@ -148,9 +134,7 @@ class SurgeLmls:
         detections, then ``exit_samples`` samples in a row without one (the UAV is out
         of the plume on its far side, so the crossing's centre is known).
         """
-        self.scale.add(sample.reading)
-        if self._strong is not None:
-            self._strong.add(sample.reading, sample.x_m, sample.y_m)
+        self.learn(sample)
         if detection:
             self._last_hit = np.array([sample.x_m, sample.y_m])
             self._leg_hits.append((sample.reading, sample.x_m, sample.y_m))
@@ -207,10 +191,7 @@ class SurgeLmls:
         in a swinging wind (steadiness <= ``swing_steadiness``), ``swing_end_count``."""
         pc = self._pc
         n = pc.swing_end_count if seeker.wind_steadiness <= pc.swing_steadiness else pc.end_count
-        ends = self._ends[-n:]
-        if len(ends) < n:
-            return False
-        return all(float(np.hypot(*(e - ends[-1]))) <= self._pc.end_agree_m for e in ends)
+        return ends_agree(self._ends, n, pc.end_agree_m)
 
     def _gamma(self) -> float:
         return self._pc.gamma_m
@@ -274,24 +255,4 @@ class SurgeLmls:
                 self._sweep = _nearer_end_first(list(line), p)
 
     def _refine(self, seeker: Seeker, p: Vec) -> Vec | None:
-        pc = self._pc
-        if self.refiner is None:
-            self.refiner = make_refiner(seeker, pc)
-        return refine_point(seeker, p, self.refiner, self._strong, pc.refine_end_across_m)
-
-    def estimate(self, seeker: Seeker) -> SourceEstimate:
-        """The three best readings' centroid once a detection was made, else the map;
-        with ``surge_estimate = "plume-end"`` that centroid moved upwind to the plume's
-        upwind end (``plume_end.pass_centre``), where an intermittent plume's source is."""
-        level = self.scale.level
-        est = estimate_source(
-            seeker.tracker, seeker.lmap,
-            significant=math.inf if level is None else level, surveying=False,
-        )  # fmt: skip
-        if est.method != "readings" or self._pc.surge_estimate != "plume-end":
-            return est
-        if self._strong is None:
-            return est
-        b = np.array([est.x_m, est.y_m])
-        c = pass_centre(b, seeker.upwind(), self._strong.positions(), self._pc.refine_end_across_m)
-        return SourceEstimate(x_m=float(c[0]), y_m=float(c[1]), method="readings")
+        return self.refine(seeker, p)

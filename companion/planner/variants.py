@@ -29,12 +29,14 @@ world or the scenario ever reaches it.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from companion.config import PlannerConfig
 from companion.estimator import SourceEstimate, estimate_source
+from companion.estimator.reading_scale import ReadingScale
 from companion.planner.annealing import temperature
 from companion.planner.approach import UpwindZigzag
 from companion.planner.directions import (
@@ -167,6 +169,68 @@ def refine_point(
     tail = float(np.mean(recent)) if recent else 0.0
     tail_ratio = tail / seeker.psi_max if seeker.psi_max > 0.0 else 0.0
     return refiner.next_point(p, b, upwind, tail_ratio)
+
+
+def ends_agree(ends: list[Vec], count: int, agree_m: float) -> bool:
+    """The last ``count`` plume ends all lie within ``agree_m`` of the newest."""
+    last = ends[-count:]
+    if len(last) < count:
+        return False
+    return all(float(np.hypot(*(e - last[-1]))) <= agree_m for e in last)
+
+
+def scale_free_estimate(
+    seeker: Seeker, scale: ReadingScale, strong: StrongReadings | None, pc: PlannerConfig
+) -> SourceEstimate:
+    """The scale-free planners' source estimate: the three best readings' centroid once a
+    reading passed the learned detection level (``ReadingScale``), else the map; with
+    ``surge_estimate = "plume-end"`` that centroid moved upwind to the plume's upwind end
+    (``plume_end.pass_centre``), where an intermittent plume's source is."""
+    level = scale.level
+    est = estimate_source(
+        seeker.tracker, seeker.lmap,
+        significant=math.inf if level is None else level, surveying=False,
+    )  # fmt: skip
+    if est.method != "readings" or pc.surge_estimate != "plume-end" or strong is None:
+        return est
+    b = np.array([est.x_m, est.y_m])
+    c = pass_centre(b, seeker.upwind(), strong.positions(), pc.refine_end_across_m)
+    return SourceEstimate(x_m=float(c[0]), y_m=float(c[1]), method="readings")
+
+
+class ScaleFree:
+    """What the scale-free planners share (``surge-lmls`` and the peers): detections on
+    the learned level of :class:`ReadingScale` (the same decisions for any linear sensor
+    scale), the store of strong readings, the refine passes that end the mission, the
+    ``surge_waypoint_budget`` and :func:`scale_free_estimate`."""
+
+    def __init__(self, pc: PlannerConfig) -> None:
+        self._pc = pc
+        self.scale = ReadingScale(pc.scale_k, pc.scale_min_samples, pc.scale_floor_quantile)
+        self._strong = strong_readings(pc)
+        self.refiner: CrossingRefiner | None = None
+
+    @property
+    def waypoint_budget(self) -> int:
+        return self._pc.surge_waypoint_budget
+
+    def detects(self, reading: float) -> bool:
+        return self.scale.detects(reading)
+
+    def learn(self, sample: Sample) -> None:
+        """Take a sample into the scale and the strong readings."""
+        self.scale.add(sample.reading)
+        if self._strong is not None:
+            self._strong.add(sample.reading, sample.x_m, sample.y_m)
+
+    def refine(self, seeker: Seeker, p: Vec) -> Vec | None:
+        """The next crossing pass (``refine_point``); None: the passes ended the mission."""
+        if self.refiner is None:
+            self.refiner = make_refiner(seeker, self._pc)
+        return refine_point(seeker, p, self.refiner, self._strong, self._pc.refine_end_across_m)
+
+    def estimate(self, seeker: Seeker) -> SourceEstimate:
+        return scale_free_estimate(seeker, self.scale, self._strong, self._pc)
 
 
 class Metaheuristic(_FixedThreshold):

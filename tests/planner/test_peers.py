@@ -137,7 +137,8 @@ def test_a_sensor_of_another_scale_flies_the_very_same_mission(name: str) -> Non
         run_mission(cfg, scenario, name, world=world, on_seeker=record)
         flown.append(waypoints)
     assert len(flown[0]) > 3
-    assert flown[1] == pytest.approx(flown[0], abs=1e-9)
+    assert len(flown[1]) == len(flown[0])
+    assert np.abs(np.array(flown[1]) - np.array(flown[0])).max() <= 1e-9
 
 
 def test_surge_cast_surges_upwind_from_a_hit_at_once() -> None:

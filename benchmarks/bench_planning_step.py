@@ -1,8 +1,10 @@
 """Compute per planning step of every planner: median and p99 ms on one core (issue 13).
 
 A planning step is one ``Seeker.next_waypoint`` call (closing the leg, the planner's
-``next_point``, the stop rules) in a batch-simulated mission (``sim.batch.run_mission``);
-the samples' map updates between the calls are not counted. Each planner flies the same
+``next_point``, the stop rules) in a batch-simulated mission (``sim.batch.run_mission``),
+timed in CPU time of this thread (the compute on one core: ``median_ms``, ``p99_ms``,
+``max_ms``) and in wall time (``wall_*``: that plus the waits for a core on a shared
+machine). The samples' map updates between the calls are not counted. Each planner flies the same
 missions: ``--missions`` seeds from ``--first-seed`` of every (world, wind) pair, the
 random scenario with the wind direction mode ``--direction``. The flight loop needs a
 p99 of at most 50 ms here (a Raspberry Pi 4 is about 3–5× slower).
@@ -37,8 +39,11 @@ DEFAULT_PLANNERS = "surge-lmls,isa-lmls,infotaxis,sai,surge-cast"
 
 def timed_missions(
     cfg: Any, planner: str, worlds: list[str], winds: list[str], seeds: range, direction: str
-) -> tuple[list[float], int]:
-    """Every planning step's wall time (ms) over the missions, and the missions flown."""
+) -> tuple[list[float], list[float], int]:
+    """Every planning step's CPU time and wall time (ms) over the missions, and the
+    missions flown. The CPU time (``time.thread_time``: this thread on one core) is the
+    compute; the wall time adds the waits for a core on a busy machine."""
+    cpu_ms: list[float] = []
     steps_ms: list[float] = []
     missions = 0
 
@@ -46,9 +51,10 @@ def timed_missions(
         inner = seeker.next_waypoint
 
         def next_waypoint(x_m: float, y_m: float, battery_left: float | None = None) -> Any:
-            t0 = time.perf_counter()
+            c0, t0 = time.thread_time(), time.perf_counter()
             wp = inner(x_m, y_m, battery_left)
             steps_ms.append((time.perf_counter() - t0) * 1e3)
+            cpu_ms.append((time.thread_time() - c0) * 1e3)
             return wp
 
         seeker.next_waypoint = next_waypoint  # type: ignore[method-assign]
@@ -60,7 +66,7 @@ def timed_missions(
                 scenario = make_scenario(wcfg, "random", seed, wind, direction)
                 run_mission(wcfg, scenario, planner, on_seeker=attach)
                 missions += 1
-    return steps_ms, missions
+    return cpu_ms, steps_ms, missions
 
 
 def main() -> int:
@@ -80,7 +86,7 @@ def main() -> int:
     for planner in args.planners.split(","):
         if planner not in PLANNER_NAMES:
             parser.error(f"unknown planner {planner!r}")
-        steps, missions = timed_missions(cfg, planner, worlds, winds, seeds, args.direction)
+        steps, wall, missions = timed_missions(cfg, planner, worlds, winds, seeds, args.direction)
         row = {
             "bench": "planning_step",
             "planner": planner,
@@ -89,6 +95,9 @@ def main() -> int:
             "median_ms": round(statistics.median(steps), 3),
             "p99_ms": round(float(np.quantile(steps, 0.99)), 3),
             "max_ms": round(max(steps), 3),
+            "wall_median_ms": round(statistics.median(wall), 3),
+            "wall_p99_ms": round(float(np.quantile(wall, 0.99)), 3),
+            "load_avg_1m": round(os.getloadavg()[0], 2),
             "worlds": worlds,
             "winds": winds,
             "direction": args.direction,
@@ -101,7 +110,8 @@ def main() -> int:
         else:
             print(
                 f"{planner:>11}: {row['steps']} steps, median {row['median_ms']} ms,"
-                f" p99 {row['p99_ms']} ms, max {row['max_ms']} ms"
+                f" p99 {row['p99_ms']} ms, max {row['max_ms']} ms CPU;"
+                f" wall p99 {row['wall_p99_ms']} ms"
             )
     return 0
 

@@ -48,7 +48,7 @@ def _fly(seeker: Seeker, readings: np.ndarray, steps_per_leg: int = 5) -> list[t
 
 @pytest.mark.parametrize("planner", PLANNER_NAMES)
 def test_the_waypoint_budget_ends_the_mission(planner: str) -> None:
-    budget = {"surge_waypoint_budget": 7} if planner == "surge-lmls" else {"waypoint_budget": 7}
+    budget = {"surge_waypoint_budget": 7, "waypoint_budget": 7}  # the scale-free ones: surge_*
     seeker = Seeker(SeekerSettings.from_config(_cfg(**budget)), np.random.default_rng(1), planner)
     wps = _fly(seeker, np.full(50, 0.1))
     assert len(wps) == 7

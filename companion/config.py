@@ -591,6 +591,12 @@ class SitlConfig(_Model):
     tracking_jitter_mps: float = Field(
         0.01, ge=0.0, le=1.0, description="std of an OU velocity disturbance (path variation)"
     )
+    gps_error_m: float = Field(
+        0.0, ge=0.0, le=10.0,
+        description="GPS-grade position error: std per horizontal axis of a wandering"
+        " error (0 = off; real SIH 0.3-0.8 m), reported as eph",
+    )  # fmt: skip
+    gps_error_tau_s: float = Field(30.0, gt=0.0, description="correlation time of that error")
     jitter_tau_s: float = Field(2.0, gt=0.0, description="correlation time of that disturbance")
     failsafe_sink_mps: float = Field(
         0.0, ge=0.0, le=2.0, description="sink rate in the POSCTL offboard-loss fallback"

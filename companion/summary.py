@@ -26,7 +26,18 @@ from typing import Any
 
 from companion.samples import Sample
 
-SUCCESS_RADIUS_M = 0.10  # DESIGN.md: success is error_m <= 0.10 m
+SUCCESS_RADIUS_M = 0.10  # DESIGN.md: success is error_m <= 0.10 m (the Qball's 2 m arena)
+SUCCESS_FRACTION = 0.05  # ... 5 % of the arena's shorter side: 1.5 m over a 30 m field
+
+
+def success_radius_m(bounds: tuple[float, float, float, float]) -> float:
+    """Success radius for an arena (x_min, x_max, y_min, y_max): 5 % of its shorter side.
+
+    The Qball's 2 m arena gives DESIGN.md's 0.10 m exactly; config/field.toml's 30 m
+    field 1.5 m (issue 16).
+    """
+    x_min, x_max, y_min, y_max = bounds
+    return SUCCESS_FRACTION * min(x_max - x_min, y_max - y_min)
 
 
 @dataclass(frozen=True)
@@ -71,11 +82,19 @@ class MissionMetrics:
 
     ``source_xy`` is the truth when the scenario knows it (simulation); with it the
     running estimate gives ``time_to_localize_s``: the first time after which the
-    estimate stayed within ``SUCCESS_RADIUS_M`` to the end.
+    estimate stayed within ``success_radius_m`` (default ``SUCCESS_RADIUS_M``; a mission
+    passes :func:`success_radius_m` of its arena) to the end.
     """
 
-    def __init__(self, source_xy: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self,
+        source_xy: tuple[float, float] | None = None,
+        success_radius_m: float = SUCCESS_RADIUS_M,
+    ) -> None:
+        if not success_radius_m > 0.0:
+            raise ValueError("success_radius_m must be positive")
         self.source_xy = source_xy
+        self.success_radius_m = float(success_radius_m)
         self.samples = 0
         self._reading_sum = 0.0
         self.max_reading = 0.0
@@ -102,7 +121,7 @@ class MissionMetrics:
         if self.source_xy is None:
             return
         err = math.hypot(x_m - self.source_xy[0], y_m - self.source_xy[1])
-        if err <= SUCCESS_RADIUS_M:
+        if err <= self.success_radius_m:
             if self._localized_since is None:
                 self._localized_since = t_s
         else:
@@ -182,7 +201,8 @@ def summary_record(
         rec.update(
             source={"x": sx, "y": sy},
             error_m=error_m,
-            success=error_m <= SUCCESS_RADIUS_M,
+            success=error_m <= metrics.success_radius_m,
+            success_radius_m=metrics.success_radius_m,
             final_distance_m=final_distance_m,
             utility=utility(
                 battery_left, metrics.mean_reading, metrics.max_reading, final_distance_m, weights

@@ -30,6 +30,7 @@ from companion.summary import (
     UtilityWeights,
     estimate_record,
     map_record,
+    success_radius_m,
     summary_record,
 )
 from sim.scenarios import Scenario
@@ -87,7 +88,7 @@ def run_mission(
     if on_seeker is not None:
         on_seeker(seeker)
     battery = Battery(cfg.battery)
-    metrics = MissionMetrics(scenario.source_xy)
+    metrics = MissionMetrics(scenario.source_xy, success_radius_m(cfg.arena.bounds))
     speed = cfg.vehicle.max_speed_mps
     dt = 1.0 / cfg.sensors.sample_rate_hz
     out = _Log(log, cfg.estimator.map_log_interval_s)

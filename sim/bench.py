@@ -43,6 +43,7 @@ TRIAL_FIELDS = (
     "seed",
     "error_m",
     "success",
+    "success_radius_m",
     "time_s",
     "waypoints",
     "path_m",
@@ -205,6 +206,9 @@ def aggregate(trials: Sequence[Trial], records: Sequence[dict[str, Any]]) -> lis
                 "wind_direction": recs[0].get("wind_direction"),
                 "trials": len(recs),
                 "success_rate": sum(successes) / len(successes) if successes else None,
+                "success_radius_m": next(
+                    (r["success_radius_m"] for r in recs if r.get("success_radius_m")), None
+                ),
                 "median_error_m": _median(col("error_m")),
                 "p90_error_m": _quantile(col("error_m"), 0.9),
                 "median_time_s": _median(col("time_s")),

@@ -27,7 +27,7 @@ from companion.mission.runner import MissionRunner, Notifier
 from companion.seeker import Seeker, SeekerSettings, seeker_rng
 from companion.sensors.base import GasSensor, WindSensor
 from companion.sensors.factory import build_sensors
-from companion.summary import MissionMetrics
+from companion.summary import MissionMetrics, success_radius_m
 
 log = logging.getLogger(__name__)
 
@@ -117,7 +117,10 @@ async def fly_mission(
             world = await asyncio.to_thread(build_world, cfg, scenario)
     seed = scenario.seed if scenario is not None else cfg.scenario.seed
     seeker = Seeker(SeekerSettings.from_config(cfg), seeker_rng(seed))
-    metrics = MissionMetrics(scenario.source_xy if scenario is not None else None)
+    metrics = MissionMetrics(
+        scenario.source_xy if scenario is not None else None,
+        success_radius_m(cfg.arena.bounds),
+    )
     clock = MissionClock()
     path = flight_log_path(log_dir, scenario.name if scenario is not None else None)
     runner_box: list[MissionRunner] = []

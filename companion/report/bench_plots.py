@@ -54,7 +54,16 @@ BOX_METRICS = (
 # One box per value of these: the wind, and the world and the wind direction (mode) when
 # the rows differ in them (``companion bench --worlds`` / ``--wind-directions``)
 SERIES_KEYS = (("wind", "wind"), ("world", "world"), ("wind_direction", "wind dir"))
-SUCCESS_ERROR_M = 0.10
+SUCCESS_ERROR_M = 0.10  # rows without their own success_radius_m (the Qball's)
+
+
+def _success_radius(rows: Sequence[Mapping[str, Any]]) -> float:
+    """The rows' success radius (5 % of their arena's side), else SUCCESS_ERROR_M."""
+    for r in rows:
+        radius = r.get("success_radius_m")
+        if isinstance(radius, int | float) and radius > 0.0:
+            return float(radius)
+    return SUCCESS_ERROR_M
 ERROR_FLOOR_M = 1e-3  # a log error axis starts no lower than 1 mm
 WIND_COLOURS = (
     OKABE_ITO["sky_blue"],
@@ -162,7 +171,7 @@ def _draw_metric(
             },
         )
     if metric == "error_m":
-        ax.axhline(SUCCESS_ERROR_M, color="0.3", ls="--", lw=1.0, zorder=1.5)
+        ax.axhline(_success_radius(rows), color="0.3", ls="--", lw=1.0, zorder=1.5)
         if _wants_log_scale(rows):
             # Successes (cm) and failures (m) on one axis: a linear one flattens the former.
             ax.set_yscale("log")
@@ -203,7 +212,7 @@ def build_bench_figure(
     ]
     handles.append(
         Line2D(
-            [], [], color="0.3", ls="--", lw=1.0, label=f"success: error ≤ {SUCCESS_ERROR_M:.2f} m"
+            [], [], color="0.3", ls="--", lw=1.0, label=f"success: error ≤ {_success_radius(rows):.2f} m"
         )
     )
     longest = max(len(str(h.get_label())) for h in handles)

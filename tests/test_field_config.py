@@ -48,3 +48,31 @@ def test_a_gusty_outdoor_wind_does_not_count_as_swinging(
 @pytest.mark.parametrize("direction_std_deg", [45.0, 60.0])
 def test_a_wind_whose_direction_swings_does(field: Config, direction_std_deg: float) -> None:
     assert steadiness_in(field, direction_std_deg) <= field.planner.swing_steadiness
+
+
+def test_the_field_world_is_at_field_scale(field: Config) -> None:
+    """Issue 16: an outdoor wind (0.5-3 m/s), a turbulent diffusivity of 0.1-1 m^2/s (the
+    LMLS's sigma^2 the same), ppm readings of the order of 10 across the field, a plume a
+    few metres wide that reaches across it, the stand-in on a GPS."""
+    from sim.scenarios import make_scenario
+    from sim.world import build_world
+
+    w = field.world
+    assert w.wind.speed_mps is not None and 0.5 <= w.wind.speed_mps <= 3.0
+    assert 0.1 <= w.plume.diffusivity_m2ps <= 1.0
+    assert field.estimator.sigma2_m2ps == w.plume.diffusivity_m2ps
+    scenario = make_scenario(field, "random", seed=3, wind="constant")
+    world = build_world(field, scenario)
+    (sx, sy), u = scenario.source_xy, math.radians(scenario.wind_direction_deg)
+    along, across = np.array([math.cos(u), math.sin(u)]), np.array([-math.sin(u), math.cos(u)])
+
+    def mean_reading(dist_m: float, off_m: float = 0.0) -> float:
+        x, y = np.array([sx, sy]) + dist_m * along + off_m * across
+        return float(np.mean([world.concentration(float(x), float(y), 0.0) for _ in range(50)]))
+
+    at_15 = mean_reading(15.0)
+    assert 5.0 < at_15 < 20.0  # ~10 ppm on the axis 15 m downwind (docs/benchmarks/field.md)
+    assert mean_reading(25.0) > 2 * field.estimator.threshold  # detectable across the field
+    assert mean_reading(15.0, 3.0) > 0.2 * at_15  # sigma_y ~ 3 m at 15 m, not centimetres
+    assert mean_reading(15.0, 12.0) < field.estimator.threshold
+    assert field.sitl.positioning == "gps" and 0.3 <= field.sitl.gps_error_m <= 1.0

@@ -11,9 +11,11 @@ from companion.config import default_config_path, load_config
 from companion.samples import Sample
 from companion.seeker import Seeker, SeekerSettings
 from companion.summary import (
+    SUCCESS_RADIUS_M,
     MissionMetrics,
     UtilityWeights,
     map_record,
+    success_radius_m,
     summary_record,
     utility,
 )
@@ -91,3 +93,21 @@ def test_map_record_is_a_full_snapshot_that_sums_to_one() -> None:
     assert len(rec["p"]) == n_y and len(rec["p"][0]) == n_x
     assert sum(map(sum, rec["p"])) == pytest.approx(1.0)
     assert rec["cell_m"] == [0.1, 0.1] and rec["origin_m"] == [0.0, 0.0]
+
+
+def test_the_success_radius_is_five_percent_of_the_arenas_shorter_side() -> None:
+    assert success_radius_m(QBALL.arena.bounds) == SUCCESS_RADIUS_M == 0.10  # the Qball's
+    assert success_radius_m((0.0, 30.0, 0.0, 30.0)) == pytest.approx(1.5)  # the field's
+    assert success_radius_m((0.0, 40.0, 10.0, 30.0)) == pytest.approx(1.0)
+
+
+def test_a_field_metrics_counts_an_estimate_within_its_own_radius() -> None:
+    m = MissionMetrics(source_xy=(10.0, 10.0), success_radius_m=1.5)
+    m.on_estimate(1.0, 11.2, 10.5)  # 1.3 m off: in at field scale, out at the Qball's
+    assert m.time_to_localize_s == 1.0
+    seeker = Seeker(SeekerSettings.from_config(QBALL), np.random.default_rng(1))
+    rec = summary_record(seeker, m, battery_left=0.8, status="completed")
+    assert rec["success_radius_m"] == 1.5
+    assert rec["success"] is (rec["error_m"] <= 1.5)
+    with pytest.raises(ValueError):
+        MissionMetrics(success_radius_m=0.0)

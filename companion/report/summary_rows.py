@@ -33,7 +33,9 @@ def summary_lines(flight: FlightData) -> list[tuple[str, str]]:
             status += f" ({s['stop_reason']})"
         rows.append(("status", status))
         if isinstance(s.get("success"), bool):
-            rows.append(("success", "yes (error ≤ 0.10 m)" if s["success"] else "no"))
+            radius = s.get("success_radius_m", 0.10)  # logs before issue 16: the Qball's
+            radius = radius if isinstance(radius, int | float) else 0.10
+            rows.append(("success", f"yes (error ≤ {radius:.2f} m)" if s["success"] else "no"))
         rows.append(("error", _fmt(s.get("error_m"), ".3f", " m")))
         rows.append(("mission time", _fmt(s.get("time_s"), ".1f", " s")))
         rows.append(("waypoints", _fmt(s.get("waypoints"), "d")))

@@ -111,3 +111,22 @@ def test_a_mangled_field_gives_a_flight_or_a_named_line_never_a_crash(
     snapshot_indices(flight)
     if seed == 0:  # drawing is slow: one whole picture is enough
         build_flight_figure(flight)
+
+
+@pytest.mark.parametrize(("radius", "shown"), [(None, "0.10"), (1.5, "1.50")])
+def test_the_success_row_states_the_missions_own_radius(
+    tmp_path: Path, synthetic_log: Path, radius: float | None, shown: str
+) -> None:
+    """A field log says "error ≤ 1.50 m" (its summary's success_radius_m), an older log
+    without the field the Qball's 0.10 m."""
+    records = [json.loads(line) for line in synthetic_log.read_text().splitlines()]
+    summary = records[-1]
+    assert summary["type"] == "summary"
+    summary["success"] = True
+    summary.pop("success_radius_m", None)
+    if radius is not None:
+        summary["success_radius_m"] = radius
+    path = tmp_path / "flight.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    rows = dict(summary_lines(load_flight(path)))
+    assert rows["success"] == f"yes (error ≤ {shown} m)"

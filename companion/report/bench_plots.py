@@ -64,6 +64,8 @@ def _success_radius(rows: Sequence[Mapping[str, Any]]) -> float:
         if isinstance(radius, int | float) and radius > 0.0:
             return float(radius)
     return SUCCESS_ERROR_M
+
+
 ERROR_FLOOR_M = 1e-3  # a log error axis starts no lower than 1 mm
 WIND_COLOURS = (
     OKABE_ITO["sky_blue"],
@@ -210,10 +212,9 @@ def build_bench_figure(
         Patch(fc=WIND_COLOURS[i % len(WIND_COLOURS)], ec="black", label=w)
         for i, w in enumerate(winds)
     ]
+    radius = _success_radius(rows)
     handles.append(
-        Line2D(
-            [], [], color="0.3", ls="--", lw=1.0, label=f"success: error ≤ {_success_radius(rows):.2f} m"
-        )
+        Line2D([], [], color="0.3", ls="--", lw=1.0, label=f"success: error ≤ {radius:.2f} m")
     )
     longest = max(len(str(h.get_label())) for h in handles)
     legend = fig.legend(

@@ -76,3 +76,13 @@ def test_the_field_world_is_at_field_scale(field: Config) -> None:
     assert mean_reading(15.0, 3.0) > 0.2 * at_15  # sigma_y ~ 3 m at 15 m, not centimetres
     assert mean_reading(15.0, 12.0) < field.estimator.threshold
     assert field.sitl.positioning == "gps" and 0.3 <= field.sitl.gps_error_m <= 1.0
+
+
+def test_the_sitl_sections_gps_error_reaches_the_stand_in(field: Config) -> None:
+    """[sitl] gps_error_m / gps_error_tau_s are config keys now: `companion sitl --config
+    config/field.toml` flies on a wandering GPS error without a command-line flag."""
+    from sim.sitl import SitlOptions
+
+    opts = SitlOptions.from_config(field)
+    assert (opts.positioning, opts.gps_error_m, opts.gps_error_tau_s) == ("gps", 0.5, 30.0)
+    assert SitlOptions.from_config(Config()).gps_error_m == 0.0  # the Qball: motion capture

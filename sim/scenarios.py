@@ -7,7 +7,7 @@ The paper's three experiments (section 6.2, arena frame x = paper's X, y = paper
 | exp1 | (1.8, 1.8) | gusty, 0.05 m/s |
 | exp2 | (1.8, 0.2) | gusty, 0.05 m/s |
 | exp3 | (0.5, 1.7) | variant, 0.08 m/s ("the winds effects were increased") |
-| random | uniform in the arena, 0.1 m from its edges (drawn from the seed) | gusty, 0.05 m/s |
+| random | uniform in the arena, 5 % of its side from its edges (seeded) | gusty, 0.05 m/s |
 
 The mean wind's direction comes from ``[world.wind] direction`` (or ``make_scenario``'s
 ``direction``):
@@ -44,7 +44,18 @@ DIRECTION_MODES = ("towards-start", "random")
 WORLD_NAMES = ("builtin", "filament")
 _FACTORY = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*")
 
-RANDOM_SOURCE_MARGIN_M = 0.1
+RANDOM_SOURCE_MARGIN_M = 0.1  # the Qball's 2 m arena: 5 % of its side
+# The random source keeps this share of the arena's shorter side from its edges, so it
+# scales with the arena: 0.1 m in the Qball's, 1.5 m in config/field.toml's 30 m field,
+# where a fixed 0.1 m put sources outside the 1 m geofence margin the UAV may fly in.
+RANDOM_SOURCE_MARGIN_FRACTION = 0.05
+
+
+def random_source_margin_m(bounds: tuple[float, float, float, float]) -> float:
+    """The random scenario's source margin for an arena (x_min, x_max, y_min, y_max)."""
+    x_min, x_max, y_min, y_max = bounds
+    return RANDOM_SOURCE_MARGIN_FRACTION * min(x_max - x_min, y_max - y_min)
+
 
 # name -> (source x, source y, own wind kind, own mean wind speed m/s)
 _NAMED = {
@@ -148,9 +159,9 @@ def make_scenario(
     middle = (0.5 * (x_min + x_max), 0.5 * (y_min + y_max))
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5CE]))
     if name == "random":
-        m = RANDOM_SOURCE_MARGIN_M
+        m = random_source_margin_m(cfg.arena.bounds)
         if x_max - x_min <= 2 * m or y_max - y_min <= 2 * m:
-            raise ConfigError("arena: too small for the random scenario's 0.1 m source margin")
+            raise ConfigError("arena: too small for the random scenario's source margin")
         source = (
             float(rng.uniform(x_min + m, x_max - m)),
             float(rng.uniform(y_min + m, y_max - m)),

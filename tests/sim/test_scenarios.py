@@ -204,3 +204,21 @@ def test_towards_start_aims_at_the_arena_middle_even_when_the_start_is_elsewhere
     s = make_scenario(cfg, "exp1")
     assert s.start_xy == (0.4, 1.6)
     assert s.wind_direction_deg == pytest.approx(-135.0, abs=1e-12)
+
+
+def test_the_random_source_margin_scales_with_the_arena() -> None:
+    """5 % of the shorter side: the Qball's 0.1 m exactly, 1.5 m over the 30 m field, so a
+    field's random source always lies inside its 1 m geofence margin (issue 16)."""
+    from sim.scenarios import RANDOM_SOURCE_MARGIN_M, random_source_margin_m
+
+    qball = load_config(default_config_path())
+    assert random_source_margin_m(qball.arena.bounds) == RANDOM_SOURCE_MARGIN_M == 0.1
+    field = load_config(default_config_path().parent / "field.toml")
+    margin = random_source_margin_m(field.arena.bounds)
+    assert margin == pytest.approx(1.5) and margin > field.arena.geofence_margin_m
+    xs, ys = zip(
+        *(make_scenario(field, "random", seed=s).source_xy for s in range(300)), strict=True
+    )
+    assert min(xs) >= margin and max(xs) <= 30.0 - margin
+    assert min(ys) >= margin and max(ys) <= 30.0 - margin
+    assert min(xs) < 3.0 and max(ys) > 27.0  # still anywhere up to the margin

@@ -28,13 +28,22 @@ COMPANION = [sys.executable, "-m", "companion.cli"]
 SEARCH_PHASES = ("survey", "seek")
 
 
-def write_config(path: Path, overrides: dict[str, str]) -> Path:
-    """config/qball.toml with ``key = value`` lines replaced (each must exist once)."""
+def write_config(
+    path: Path, overrides: dict[str, str], additions: dict[str, dict[str, str]] | None = None
+) -> Path:
+    """config/qball.toml with ``key = value`` lines replaced (each must exist once) and
+    ``additions`` (``{section: {key: value}}``) set at the top of their sections."""
     text = default_config_path().read_text(encoding="utf-8")
     for key, value in overrides.items():
         text, n = re.subn(rf"(?m)^{re.escape(key)} = [^#\n]*", f"{key} = {value}  ", text)
         if n != 1:
             raise KeyError(f"{key} is not once in {default_config_path()}")
+    for section, keys in (additions or {}).items():
+        lines = "".join(f"{k} = {v}\n" for k, v in keys.items())
+        header = rf"(?m)^(\[{re.escape(section)}\][^\n]*\n)"
+        text, n = re.subn(header, lambda m, add=lines: m[1] + add, text)
+        if n != 1:
+            raise KeyError(f"[{section}] is not once in {default_config_path()}")
     path.write_text(text, encoding="utf-8")
     return path
 

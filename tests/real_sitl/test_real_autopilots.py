@@ -24,16 +24,23 @@ pytestmark = [pytest.mark.real_sitl, pytest.mark.timeout(1800)]
 
 MISSION_HEIGHT_M = 0.7  # config/qball.toml [arena] altitude_m
 MISSION_TIMEOUT_S = 600.0
-HAS_VEHICLE_ORIGIN = re.search(r"(?m)^origin = ", default_config_path().read_text()) is not None
+QBALL = default_config_path().read_text(encoding="utf-8")
+HAS_VEHICLE_ORIGIN = re.search(r"(?m)^origin = ", QBALL) is not None
+HAS_POSITION_ACCURACY = "position_accuracy_m" in QBALL  # the app checks positioning fit
 
 
 def config_for(autopilot: RealAutopilot, path: Path, **extra: str) -> Path:
     overrides: dict[str, str] = {}
+    additions: dict[str, dict[str, str]] = {}
     if autopilot.name == "px4":
         # PX4 spawns at local NED (0, 0): put the arena's start (1, 1) there.
         overrides.update(origin_north_m="-1.0", origin_east_m="-1.0")
+    elif HAS_POSITION_ACCURACY:
+        # ArduPilot SITL flies on its (simulated) GPS, h_acc 0.30 m: accept it, as the
+        # app's refusal says a user may, to see how the mission flies on it.
+        additions["failsafe"] = {"position_accuracy_m": "0.35"}
     overrides.update(extra)
-    return write_config(path, overrides)
+    return write_config(path, overrides, additions)
 
 
 def fly(

@@ -41,7 +41,11 @@ def write_config(
     for section, keys in (additions or {}).items():
         lines = "".join(f"{k} = {v}\n" for k, v in keys.items())
         header = rf"(?m)^(\[{re.escape(section)}\][^\n]*\n)"
-        text, n = re.subn(header, lambda m, add=lines: m[1] + add, text)
+
+        def add_after(m: re.Match[str], add: str = lines) -> str:
+            return m[1] + add
+
+        text, n = re.subn(header, add_after, text)
         if n != 1:
             raise KeyError(f"[{section}] is not once in {default_config_path()}")
     path.write_text(text, encoding="utf-8")

@@ -26,7 +26,8 @@ COLUMNS = (
 def cell(row: dict[str, Any], key: str, fmt: str) -> str:
     value = row.get(key)
     if key == "status" and value is not None:
-        return f"{value} ({row.get('stop_reason')})"
+        reason = str(row.get("stop_reason"))
+        return f"{value} ({reason if len(reason) <= 60 else reason[:57] + '...'})"
     if key == "failsafes":
         return ", ".join(value) if value else "none"
     if value is None:

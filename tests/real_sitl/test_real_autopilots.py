@@ -32,10 +32,9 @@ HAS_POSITION_ACCURACY = "position_accuracy_m" in QBALL  # the app checks positio
 def config_for(autopilot: RealAutopilot, path: Path, **extra: str) -> Path:
     overrides: dict[str, str] = {}
     additions: dict[str, dict[str, str]] = {}
-    if autopilot.name == "px4":
-        # PX4 spawns at local NED (0, 0): put the arena's start (1, 1) there.
-        overrides.update(origin_north_m="-1.0", origin_east_m="-1.0")
-    elif HAS_POSITION_ACCURACY:
+    # Both spawn at local NED (0, 0): put the arena's start (1, 1) there.
+    overrides.update(origin_north_m="-1.0", origin_east_m="-1.0")
+    if autopilot.name == "arducopter" and HAS_POSITION_ACCURACY:
         # ArduPilot SITL flies on its (simulated) GPS, h_acc 0.30 m: accept it, as the
         # app's refusal says a user may, to see how the mission flies on it.
         additions["failsafe"] = {"position_accuracy_m": "0.35"}

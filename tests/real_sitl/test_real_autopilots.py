@@ -70,6 +70,16 @@ def wait_landed(autopilot: RealAutopilot, timeout_s: float = 60.0) -> bool:
     return False
 
 
+def reach_survey(run: FlyRun) -> bool:
+    """Wait until 5 s into the survey; False when the app never got there."""
+    try:
+        run.wait_phase("survey", 180.0)
+    except AssertionError:
+        return False
+    time.sleep(5.0)
+    return True
+
+
 @pytest.mark.parametrize("scenario", ["exp1", "exp2", "exp3"])
 def test_experiment_completes_on_target(
     autopilot: RealAutopilot, tmp_path: Path, scenario: str
@@ -87,17 +97,15 @@ def test_sigterm_mid_mission_lands_and_writes_the_summary(
     autopilot: RealAutopilot, tmp_path: Path
 ) -> None:
     run = fly(autopilot, tmp_path, "exp1", "sigterm")
-    try:
-        run.wait_phase("survey", 180.0)
-        time.sleep(5.0)  # well into the survey
-    finally:
-        run.sigterm()
+    reached = reach_survey(run)
+    run.sigterm()
     t_signal = time.monotonic()
     run.finish(120.0)
     row = run.row()
     row["landed_disarmed"] = wait_landed(autopilot)
     row["signal_to_exit_s"] = run.t_end - t_signal
     record_row(row, run)
+    assert reached, row
     assert row["rc"] == 1, row
     assert row["status"] == "aborted" and row["stop_reason"] == "sigterm", row
     assert row["landed_disarmed"], row
@@ -107,14 +115,15 @@ def test_a_5_s_link_cut_in_the_survey_and_the_mission_still_completes(
     autopilot: RealAutopilot, tmp_path: Path
 ) -> None:
     run = fly(autopilot, tmp_path, "exp1", "link-cut-5s")
-    run.wait_phase("survey", 180.0)
-    time.sleep(5.0)
-    autopilot.cut_link(5.0)
+    reached = reach_survey(run)
+    if reached:
+        autopilot.cut_link(5.0)
     run.finish(MISSION_TIMEOUT_S)
     row = run.row()
     assert autopilot.relay is not None
     row["dropped_datagrams"] = autopilot.relay.dropped
     record_row(row, run)
+    assert reached, row
     assert row["dropped_datagrams"] > 0, row  # the cut happened
     assert row["rc"] == 0 and row["status"] == "completed", row
     assert row["error_m"] is not None and row["error_m"] <= 0.10, row

@@ -28,7 +28,7 @@ def cell(row: dict[str, Any], key: str, fmt: str) -> str:
     if key == "status" and value is not None:
         reason = str(row.get("stop_reason"))
         return f"{value} ({reason if len(reason) <= 60 else reason[:57] + '...'})"
-    if key == "failsafes":
+    if key == "failsafes" and value is not None:
         return ", ".join(value) if value else "none"
     if value is None:
         return "-"

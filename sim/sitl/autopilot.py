@@ -36,7 +36,7 @@ from sim.sitl.battery import Battery
 from sim.sitl.clock import SimClock
 from sim.sitl.commander import Commander
 from sim.sitl.dynamics import DynamicsParams, QballDynamics
-from sim.sitl.faults import FaultState, Glitch, Window
+from sim.sitl.faults import WINDOW_FAULTS, FaultState, Glitch, Window
 from sim.sitl.geo import GeoOrigin
 from sim.sitl.link import Address, UdpLink
 from sim.sitl.options import SitlOptions
@@ -56,14 +56,6 @@ from sim.uav import headwind_share
 log = logging.getLogger(__name__)
 
 _PHYSICS_STEP_S = 0.02  # simulated
-_WINDOW_FAULTS = (
-    "drop_setpoints",
-    "gas_nan",
-    "gas_stuck",
-    "gas_dropout",
-    "wind_missing",
-    "battery_unknown",
-)
 _MAX_LOOP_SLEEP_S = 0.02  # wall
 _MOVING_MPS = 0.02  # below this ground speed the heading (and eq. 16) is undefined
 
@@ -301,8 +293,8 @@ class SitlAutopilot:
         now = self.clock.sim_s()
         f = self.faults
         duration = float(kw.get("duration_s", math.inf))
-        if fault == "cut":
-            f.cut.append(Window(now, duration))
+        if fault in WINDOW_FAULTS:  # cut, drop_setpoints, the sensor faults
+            getattr(f, fault).append(Window(now, duration))
         elif fault == "loss":
             f.loss_percent = float(kw["percent"])
         elif fault == "latency":
@@ -313,8 +305,6 @@ class SitlAutopilot:
             f.drain = self.battery.drain_factor = float(kw["factor"])
         elif fault in ("reject_offboard", "reject_arm", "reject_land", "reject_rtl"):
             setattr(f, fault, getattr(f, fault) + int(kw.get("n", 1)))
-        elif fault in _WINDOW_FAULTS:
-            getattr(f, fault).append(Window(now, duration))
         elif fault == "glitch":
             self.dyn.glitch(float(kw.get("north_m", 0.0)), float(kw.get("east_m", 0.0)))
         elif fault == "pilot_takeover":

@@ -29,7 +29,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-_WINDOW_KEYS = (
+# The faults that are time windows (FaultState's list attributes of the same names).
+WINDOW_FAULTS = (
     "cut",
     "drop_setpoints",
     "gas_nan",
@@ -96,7 +97,7 @@ class FaultSpec:
     def parse(cls, text: str) -> FaultSpec:
         """Parse the spec text; ValueError names the offending item."""
         values: dict[str, object] = {}
-        windows: dict[str, list[Window]] = {k: [] for k in _WINDOW_KEYS}
+        windows: dict[str, list[Window]] = {k: [] for k in WINDOW_FAULTS}
         glitches: list[Glitch] = []
         low: list[float] = []
         for raw in text.split(","):
@@ -107,7 +108,7 @@ class FaultSpec:
             key = key.strip()
             value = value.strip()
             try:
-                if key in _WINDOW_KEYS:
+                if key in WINDOW_FAULTS:
                     windows[key].append(_window(value))
                 elif key == "glitch":
                     glitches.append(_glitch(value))
@@ -138,7 +139,7 @@ class FaultSpec:
             items.append(f"loss={self.loss_percent:g}")
         if self.latency_ms:
             items.append(f"latency_ms={self.latency_ms:g}")
-        for key in _WINDOW_KEYS:
+        for key in WINDOW_FAULTS:
             items.extend(f"{key}={w}" for w in getattr(self, key))
         for g in self.glitch:
             items.append(f"glitch={g.t_s:g}:{g.north_m:g}:{g.east_m:g}")

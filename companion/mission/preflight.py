@@ -34,10 +34,13 @@ from companion.frames import origin_placing_start_at
 from companion.mission.phases import EndAction, Ending, EndMission, Status
 from companion.vehicle.autopilots import offboard_takeoff_supported
 from companion.vehicle.base import Vehicle
+from companion.vehicle.state import PX4
 
 log = logging.getLogger(__name__)
 
 Event = Callable[..., None]
+
+ESTIMATOR_ACCURACY_WAIT_S = 3.0  # three ESTIMATOR_STATUS periods of PX4's 1 Hz
 
 DISARM_WAIT_S = 5.0  # wall: PX4 disarms 2 s after landing by itself (COM_DISARM_LAND)
 
@@ -92,6 +95,8 @@ class Preflight:
                 ' on an offboard climb and disarms after 10 s; use takeoff = "action"'
                 " (NAV_TAKEOFF, then offboard)",
             )
+        if s.autopilot == PX4 and not math.isfinite(s.h_accuracy_m):
+            await self._await_estimator_accuracy()
         # First: with a position this poor, where the vehicle stands is not known either.
         problem = position_fit(cfg, s.h_accuracy_m, s.h_accuracy_source)
         if problem is not None:
@@ -115,6 +120,14 @@ class Preflight:
         self._check_start()
         if cfg.vehicle.autopilot_speed_limit:
             await self._limit_speed()
+
+    async def _await_estimator_accuracy(self) -> None:
+        """PX4 reports its accuracy in ESTIMATOR_STATUS at 1 Hz only: health can come
+        first. Wait for it a little; without it the check is skipped (and logged)."""
+        with contextlib.suppress(TimeoutError):
+            async with asyncio.timeout(ESTIMATOR_ACCURACY_WAIT_S):
+                while not math.isfinite(self.vehicle.state.h_accuracy_m):
+                    await asyncio.sleep(0.05)
 
     def _check_start(self) -> None:
         a, s = self.arena, self.vehicle.state

@@ -406,9 +406,13 @@ class MavsdkVehicle:
             self.state.h_accuracy_source = "ESTIMATOR_STATUS.pos_horiz_accuracy"
 
     def _on_gps_raw(self, message: Any) -> None:
-        """GPS accuracy, used only where the estimator reports none (ArduPilot)."""
+        """GPS accuracy, used only where the estimator reports none (ArduPilot).
+
+        Never on PX4: there GPS_RAW_INT is the receiver's own fix, not what the estimator
+        fuses. Real PX4 SIH with an indoor feed kept a 3D fix of eph 0.9 m at 8 Hz while
+        ESTIMATOR_STATUS (1 Hz) said 0.02 m; read first, it refused a second mission."""
         fields = self._fields(message)
-        if fields is None or self.state.h_accuracy_source.startswith("ESTIMATOR"):
+        if fields is None or self.state.autopilot == PX4:
             return
         if int(fields.get("fix_type") or 0) < GPS_FIX_3D:
             return

@@ -465,7 +465,7 @@ class SitlAutopilot:
         self.origin = GeoOrigin(o.home_lat_deg, o.home_lon_deg, o.home_alt_m)
         assert self._world is not None
         self.feed = WorldFeed(self._world, cfg.arena, cfg.sensors.mavlink, self.faults)
-        sensors = SensorSetup(o.positioning, o.global_origin, o.gps_error_m)
+        sensors = SensorSetup(o.positioning, o.global_origin, o.gps_error_m, o.receiver_eph_m)
         if self.ardupilot:
             self.commander = ArduCommander(
                 self.params,

@@ -31,6 +31,10 @@ class SitlOptions:
     * ``gps_error_m``: a GPS-grade position error (std per horizontal axis of a slowly
       wandering error, correlation ``gps_error_tau_s``; real SIH: 0.3-0.8 m), reported as
       eph in GPS_RAW_INT, ESTIMATOR_STATUS (PX4) and EKF_STATUS_REPORT (ArduPilot);
+    * ``receiver_eph_m`` (vision positioning): a GPS receiver beside the indoor feed,
+      reporting a 3D fix with this eph in GPS_RAW_INT while the estimator's accuracy
+      (ESTIMATOR_STATUS) stays the feed's; real PX4 SIH with the vision feed: eph 0.9 m;
+      0 (default): no receiver, fix type 0;
     * ``xy_speed_max_mps``: the autopilot's horizontal speed limit at boot (PX4
       MPC_XY_VEL_MAX, ArduPilot WPNAV_SPEED; real defaults 12 and 10 m/s); None: the
       vehicle's ``max_speed_mps`` (the Qball);
@@ -78,6 +82,7 @@ class SitlOptions:
     height_bias_m: float = 0.0
     gps_error_m: float = 0.0
     gps_error_tau_s: float = 30.0
+    receiver_eph_m: float = 0.0
     xy_speed_max_mps: float | None = None
     cold_start_s: float = 0.0
     stream_rates_hz: dict[str, float] = field(default_factory=dict)
@@ -90,7 +95,7 @@ class SitlOptions:
             raise ValueError(f"speed_factor must be in (0, 20], got {self.speed_factor}")
         if self.autopilot not in AUTOPILOTS:
             raise ValueError(f'autopilot must be "px4" or "ardupilot", got {self.autopilot!r}')
-        for name in ("gps_error_m", "cold_start_s"):
+        for name in ("gps_error_m", "receiver_eph_m", "cold_start_s"):
             if not 0.0 <= getattr(self, name) < 1e4:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if not abs(self.height_bias_m) <= 10.0:

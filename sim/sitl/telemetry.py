@@ -126,6 +126,7 @@ class SensorSetup:
     positioning: str  # "vision" or "gps"
     global_origin: bool
     gps_error_m: float = 0.0
+    receiver_eph_m: float = 0.0  # indoors: a GPS receiver's own eph beside the feed (0: none)
 
 
 class TelemetryBuilder:
@@ -247,11 +248,13 @@ class TelemetryBuilder:
 
     def _gps_raw_int(self) -> Any:
         v = self.dyn.velocity
-        if self.sensors.positioning == "gps":
+        gps = self.sensors.positioning == "gps"
+        if gps or self.sensors.receiver_eph_m > 0.0:
             lat, lon, alt = self._geodetic()
             speed = math.hypot(float(v[0]), float(v[1]))
             cog = int(math.degrees(math.atan2(float(v[1]), float(v[0]))) % 360 * 100)
-            eph = self.eph_m()
+            # Indoors the receiver still reports its own fix; the estimator uses the feed.
+            eph = self.eph_m() if gps else self.sensors.receiver_eph_m
             return mavlink.MAVLink_gps_raw_int_message(
                 self._usec(),
                 3 if self._ready() else 1,

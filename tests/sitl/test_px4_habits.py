@@ -183,3 +183,39 @@ def test_mpc_xy_vel_max_caps_the_true_horizontal_speed(
 
     assert asyncio.run(peak_speed(False)) > 0.5
     assert asyncio.run(peak_speed(True)) == pytest.approx(0.15, abs=0.005)
+
+
+def test_indoors_px4_accuracy_is_the_estimators_and_never_the_gps_receivers(
+    cfg: Any, make_opts: Any, sitl_env: Any
+) -> None:
+    """Real PX4 SIH with the indoor feed: GPS_RAW_INT kept a 3D fix of eph 0.9 m at 8 Hz
+    while ESTIMATOR_STATUS (1 Hz) gave the feed's accuracy; a second ``companion fly`` read
+    the receiver's first and refused the arena (0.90 m, GPS_RAW_INT.eph). The app's adapter,
+    over real mavsdk, must take the estimator's only, from the first message on."""
+    from companion.vehicle.mavsdk_vehicle import MavsdkVehicle
+
+    async def main() -> tuple[set[str], float]:
+        opts = make_opts(cfg, receiver_eph_m=0.9)
+        async with sitl_env.running(cfg, opts) as sitl:
+            vehicle_cfg = cfg.vehicle.model_copy(update={"connection_url": sitl.client_url})
+            async with MavsdkVehicle(vehicle_cfg, cfg.arena) as vehicle:
+                await vehicle.connect()
+                sources: set[str] = set()
+                async with asyncio.TaskGroup() as tg:
+                    telemetry = tg.create_task(vehicle.run_telemetry())
+                    async with asyncio.timeout(30.0):
+                        # 2 s of ESTIMATOR_STATUS and 16 of GPS_RAW_INT once both arrive
+                        while not {"GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"} <= set(
+                            vehicle.state.seen
+                        ) or not math.isfinite(vehicle.state.h_accuracy_m):
+                            sources.add(vehicle.state.h_accuracy_source)
+                            await asyncio.sleep(0.01)
+                        for _ in range(200):
+                            sources.add(vehicle.state.h_accuracy_source)
+                            await asyncio.sleep(0.01)
+                    telemetry.cancel()
+                return sources, vehicle.state.h_accuracy_m
+
+    sources, accuracy_m = asyncio.run(main())
+    assert sources <= {"none", "ESTIMATOR_STATUS.pos_horiz_accuracy"}
+    assert accuracy_m == pytest.approx(0.02)  # the vision feed's, not the receiver's 0.9 m

@@ -102,6 +102,12 @@ class VehicleConfig(_Model):
         description="set the autopilot's own horizontal speed limit (PX4 MPC_XY_VEL_MAX,"
         " ArduCopter WPNAV_SPEED) to max_speed_mps for the mission, restored after",
     )
+    velocity_feed_forward: bool = Field(
+        True,
+        description="send the carrot's velocity with each position setpoint, so the autopilot"
+        " follows the carrot instead of lagging and catching up (real PX4 SIH on positions"
+        " alone: true speed p95 0.20-0.25 m/s against 0.15)",
+    )
     acceptance_radius_m: float = Field(0.05, gt=0.0, description="a waypoint is reached within")
     waypoint_timeout_s: float = Field(60.0, gt=0.0, description="give up on a waypoint after")
     setpoint_rate_hz: float = Field(10.0, gt=0.0, le=50.0, description="carrot updates per second")

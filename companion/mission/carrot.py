@@ -10,6 +10,14 @@ with Δt in mission time and v = ``vehicle.max_speed_mps``. The speed along the 
 so neither axis exceeds the paper's per-axis limit (0.15 m/s on X and on Z for the
 Qball), and the vehicle flies the batch simulator's UAV model: constant speed v on
 straight legs. It holds on any autopilot and at any speed factor of the stand-in.
+
+The carrot's own velocity, v towards the waypoint until it is there and zero after,
+
+    v_sp = v · (p_wp − p_sp) / ‖p_wp − p_sp‖   (0 once p_sp = p_wp)
+
+goes with it as the setpoint's feed-forward (``vehicle.velocity_feed_forward``): on
+positions alone an autopilot flies only when it has fallen behind, then catches up
+(real PX4 SIH: true speed p95 0.20–0.25 m/s against the carrot's 0.15).
 """
 
 from __future__ import annotations
@@ -28,3 +36,14 @@ def step_towards(
         return x1, y1
     f = max_step_m / dist
     return x0 + f * dx, y0 + f * dy
+
+
+def carrot_velocity(
+    carrot_xy: tuple[float, float], waypoint_xy: tuple[float, float], speed_mps: float
+) -> tuple[float, float]:
+    """The carrot's velocity: ``speed_mps`` towards the waypoint, (0, 0) once on it."""
+    dx, dy = waypoint_xy[0] - carrot_xy[0], waypoint_xy[1] - carrot_xy[1]
+    dist = math.hypot(dx, dy)
+    if dist == 0.0:
+        return 0.0, 0.0
+    return speed_mps * dx / dist, speed_mps * dy / dist

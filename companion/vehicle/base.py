@@ -16,6 +16,7 @@ from companion.vehicle.state import VehicleState
 class Vehicle(Protocol):
     state: VehicleState
     last_setpoint: tuple[float, float, float] | None
+    last_velocity_xy: tuple[float, float]  # the last setpoint's velocity feed-forward
 
     @property
     def system(self) -> object:
@@ -46,7 +47,9 @@ class Vehicle(Protocol):
 
     async def return_to_launch(self) -> None: ...
 
-    async def set_setpoint(self, x_m: float, y_m: float, height_m: float) -> None: ...
+    async def set_setpoint(
+        self, x_m: float, y_m: float, height_m: float, velocity_xy: tuple[float, float] = (0.0, 0.0)
+    ) -> None: ...
 
     async def start_offboard(self, x_m: float, y_m: float, height_m: float) -> None: ...
 

@@ -39,13 +39,13 @@ from typing import Any, TypeVar
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkError, System
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync, MavlinkMessage
-from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
+from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw, VelocityNedYaw
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
 from companion.config import ArenaConfig, VehicleConfig
 from companion.errors import CommandRejected, CommandTimeout, ConnectionLost, VehicleError
-from companion.frames import arena_to_ned, ned_to_arena
+from companion.frames import arena_to_ned, arena_vector_to_ned, ned_to_arena
 from companion.vehicle.autopilots import (
     PX4_RATES_HZ,
     SPEED_PARAMS,
@@ -131,6 +131,7 @@ class MavsdkVehicle:
         self._rates_wanted = asyncio.Event()  # (re)connected: ask for the telemetry rates
         self.yaw_deg = arena_cfg.x_axis_yaw_deg  # face along the arena's x axis
         self.last_setpoint: tuple[float, float, float] | None = None  # arena x, y, height
+        self.last_velocity_xy: tuple[float, float] = (0.0, 0.0)  # its feed-forward (arena)
         self.rate_results: dict[str, str] = {}  # message -> what the autopilot answered
 
     # ------------------------------------------------------------------ lifecycle
@@ -550,12 +551,24 @@ class MavsdkVehicle:
             )
         return PositionNedYaw(north_m, east_m, down_m, self.yaw_deg)
 
-    async def set_setpoint(self, x_m: float, y_m: float, height_m: float) -> None:
-        """Offboard position setpoint in the arena frame (mavsdk re-sends it at 20 Hz)."""
+    async def set_setpoint(
+        self, x_m: float, y_m: float, height_m: float, velocity_xy: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
+        """Offboard position setpoint in the arena frame (mavsdk re-sends it at 20 Hz), with
+        ``velocity_xy`` (arena frame, m/s) as the velocity feed-forward when not zero."""
         setpoint = self._ned_setpoint(x_m, y_m, height_m)
         off = self._off
-        await self._call("set_position_ned", lambda: off.set_position_ned(setpoint), 2.0)
+        if velocity_xy == (0.0, 0.0):
+            await self._call("set_position_ned", lambda: off.set_position_ned(setpoint), 2.0)
+        else:
+            north, east = arena_vector_to_ned(self._arena, *velocity_xy)
+            if not (math.isfinite(north) and math.isfinite(east)):
+                raise VehicleError(f"refusing a feed-forward that is not finite: {velocity_xy}")
+            ff = VelocityNedYaw(north, east, 0.0, self.yaw_deg)
+            send = off.set_position_velocity_ned
+            await self._call("set_position_velocity_ned", lambda: send(setpoint, ff), 2.0)
         self.last_setpoint = (x_m, y_m, height_m)
+        self.last_velocity_xy = velocity_xy
 
     async def start_offboard(self, x_m: float, y_m: float, height_m: float) -> None:
         """A fresh setpoint, then OFFBOARD at once (MAVLINK.md §6: within 3 s)."""

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from companion.config import ArenaConfig
-from companion.mission.carrot import step_towards
+from companion.mission.carrot import carrot_velocity, step_towards
 from companion.mission.failsafes import Edge, FailsafeFence, Watch, below_reserve
 from companion.mission.sampling import Track
 
@@ -74,6 +74,13 @@ def test_the_carrot_moves_one_step_along_the_leg_and_stops_on_target() -> None:
     for _ in range(20):
         p = step_towards(p, (0.5, 0.3), 0.1)
     assert p == (0.5, 0.3)
+
+
+def test_the_carrots_feed_forward_is_its_pace_towards_the_waypoint_and_zero_on_it() -> None:
+    assert carrot_velocity((0.0, 0.0), (3.0, 4.0), 0.15) == pytest.approx((0.09, 0.12))
+    assert carrot_velocity((1.0, 2.0), (1.0, 2.0), 0.15) == (0.0, 0.0)
+    vx, vy = carrot_velocity((2.0, 2.0), (1.0, 1.9), 0.15)
+    assert math.hypot(vx, vy) == pytest.approx(0.15) and vx < 0.0 and vy < 0.0
 
 
 def test_a_reading_is_placed_where_the_vehicle_was_when_it_was_taken() -> None:

@@ -223,6 +223,53 @@ def test_the_autopilot_speed_limit_holds_for_the_mission_and_is_restored(
     assert done["restored"][0] == "MPC_XY_VEL_MAX" and done["mode"] == "HOLD"
 
 
+class Trail:
+    """How far the true vehicle trails the setpoint the app last sent, while the carrot
+    moves (the setpoint changed since the last look), and the feed-forwards sent."""
+
+    def __init__(self) -> None:
+        self.lags_m: list[float] = []
+        self.feed_forwards: set[float] = set()
+
+    async def __call__(self, runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.SURVEY, 60.0)
+        last = None
+        while runner.phase in SEARCH:
+            sent, ff = runner.vehicle.last_setpoint, runner.vehicle.last_velocity_xy
+            s = sitl.vehicle_state()
+            moving = sent is not None and last is not None and sent != last
+            if moving and sent is not None and not runner.control.paused:
+                self.lags_m.append(math.hypot(s.x_m - sent[0], s.y_m - sent[1]))
+                self.feed_forwards.add(round(math.hypot(*ff), 3))
+            last = sent
+            await asyncio.sleep(0.1)
+
+    def median_lag_m(self) -> float:
+        assert len(self.lags_m) > 20, len(self.lags_m)
+        return float(np.median(self.lags_m))
+
+
+def test_with_the_carrots_velocity_the_vehicle_trails_the_carrot_less(
+    qball: Config, tmp_path: Path
+) -> None:
+    """Real PX4 SIH on positions alone flew only once it had fallen behind the carrot, then
+    caught up (true speed p95 0.20-0.25 m/s against 0.15). On positions alone the
+    stand-in's position loop (gain 1.5 /s) trails a carrot at 0.15 m/s by v / K = 0.1 m;
+    with the carrot's velocity as feed-forward the vehicle keeps up (what lag is left comes
+    from the leg's start: the 0.15 m/s limit leaves no speed to close it)."""
+    trails = {}
+    for feed_forward in (False, True):
+        trail = Trail()
+        cfg = short(qball, 4, vehicle={"velocity_feed_forward": feed_forward})
+        flight = fly(cfg, tmp_path / str(feed_forward), during=trail)
+        assert flight.summary["status"] == "completed", flight.summary["stop_reason"]
+        trails[feed_forward] = trail
+    assert trails[False].feed_forwards == {0.0}
+    assert 0.15 in trails[True].feed_forwards
+    assert trails[False].median_lag_m() == pytest.approx(0.1, abs=0.03)
+    assert trails[True].median_lag_m() < 0.7 * trails[False].median_lag_m()
+
+
 # ---------------------------------------------------------------- positioning and the arena
 
 

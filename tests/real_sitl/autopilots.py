@@ -46,6 +46,17 @@ PX4_VISION_PARAMS = {
     "EKF2_EVP_NOISE": 0.01,
     "EKF2_EV_DELAY": 0,
 }
+# The feed a motion-capture system with velocity gives (PLUME_SEEKER_PX4_FEED=odometry):
+# ODOMETRY with position and velocity in local NED, EKF2 fusing both, and SIH's simulated
+# range finder left out of the height (it fought the feed: EKF2 fused it 96 % of the time).
+PX4_ODOMETRY_PARAMS = {
+    **PX4_VISION_PARAMS,
+    "EKF2_EV_CTRL": 7,  # horizontal + vertical position, velocity
+    "EKF2_EVV_NOISE": 0.02,
+    "EKF2_RNG_CTRL": 0,
+}
+PX4_FEEDS = ("position", "odometry")
+MAV_FRAME_LOCAL_NED = 1
 
 # ArduPilot SITL's home in its autotest (Canberra model airfield).
 ARDUPILOT_HOME = "-35.363261,149.165230,584,353"
@@ -279,10 +290,14 @@ class Px4Sih(RealAutopilot):
         noise_m: float = 0.002,
         vision_rate_hz: float = 50.0,
         seed: int = 0,
+        feed: str | None = None,
     ) -> None:
         super().__init__(workdir)
         self.build_dir = build_dir
         self.vision = vision
+        self.feed = feed or os.environ.get("PLUME_SEEKER_PX4_FEED", "position")
+        if self.feed not in PX4_FEEDS:
+            raise ValueError(f"PX4 feed {self.feed!r}: one of {', '.join(PX4_FEEDS)}")
         self.noise_m = noise_m
         self.vision_rate_hz = vision_rate_hz
         self._rng = random.Random(seed)
@@ -312,7 +327,8 @@ class Px4Sih(RealAutopilot):
         self.monitor.start()
         params_dir = self.workdir / "rc"
         params_dir.mkdir(exist_ok=True)
-        lines = [f"param set {k} {v}" for k, v in PX4_VISION_PARAMS.items()] if self.vision else []
+        params = PX4_ODOMETRY_PARAMS if self.feed == "odometry" else PX4_VISION_PARAMS
+        lines = [f"param set {k} {v}" for k, v in params.items()] if self.vision else []
         (params_dir / "px4-rc.params").write_text("\n".join(["#!/bin/sh", *lines, ""]))
         env = dict(os.environ)
         env.update(
@@ -353,6 +369,28 @@ class Px4Sih(RealAutopilot):
             return
         g = self._rng.gauss
         roll, pitch, yaw = self._attitude
+        if self.feed == "odometry":
+            self.monitor.conn.mav.odometry_send(
+                int(time.monotonic() * 1e6),
+                MAV_FRAME_LOCAL_NED,
+                MAV_FRAME_LOCAL_NED,  # the velocity in local NED too
+                s.north_m + g(0.0, self.noise_m),
+                s.east_m + g(0.0, self.noise_m),
+                -s.height_m + g(0.0, self.noise_m),
+                [math.nan, 0.0, 0.0, 0.0],  # no attitude: PX4 keeps its own
+                s.vn_mps,
+                s.ve_mps,
+                s.vd_mps,
+                math.nan,
+                math.nan,
+                math.nan,
+                [math.nan] + [0.0] * 20,
+                [math.nan] + [0.0] * 20,
+                0,
+                0,
+            )
+            self.vision_sent += 1
+            return
         self.monitor.conn.mav.vision_position_estimate_send(
             int(time.monotonic() * 1e6),
             s.north_m + g(0.0, self.noise_m),

@@ -103,10 +103,10 @@ class VehicleConfig(_Model):
         " ArduCopter WPNAV_SPEED) to max_speed_mps for the mission, restored after",
     )
     velocity_feed_forward: bool = Field(
-        True,
+        False,
         description="send the carrot's velocity with each position setpoint, so the autopilot"
-        " follows the carrot instead of lagging and catching up (real PX4 SIH on positions"
-        " alone: true speed p95 0.20-0.25 m/s against 0.15)",
+        " follows the carrot instead of trailing it (real SITL, exp1, true speed p95: PX4 SIH"
+        " 0.197 -> 0.190 m/s, ArduCopter 0.165 -> 0.227 m/s: off unless measured better)",
     )
     acceptance_radius_m: float = Field(0.05, gt=0.0, description="a waypoint is reached within")
     waypoint_timeout_s: float = Field(60.0, gt=0.0, description="give up on a waypoint after")

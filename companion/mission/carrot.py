@@ -15,9 +15,9 @@ The carrot's own velocity, v towards the waypoint until it is there and zero aft
 
     v_sp = v · (p_wp − p_sp) / ‖p_wp − p_sp‖   (0 once p_sp = p_wp)
 
-goes with it as the setpoint's feed-forward (``vehicle.velocity_feed_forward``): on
-positions alone an autopilot flies only when it has fallen behind, then catches up
-(real PX4 SIH: true speed p95 0.20–0.25 m/s against the carrot's 0.15).
+goes with it as the setpoint's feed-forward when ``vehicle.velocity_feed_forward`` is on:
+on positions alone an autopilot flies only once it has fallen behind. Off by default: on
+real SITL it helped PX4 SIH little and made ArduCopter overshoot (docs/benchmarks/real-sitl.md).
 """
 
 from __future__ import annotations

@@ -203,6 +203,7 @@ def draw(pooled: dict[tuple[str, str], Pooled], png: Path) -> None:
     )
     markers = {"builtin": "o", "filament": "s"}
     fig, ax = plt.subplots(figsize=(7.5, 5.0), dpi=130)
+    labelled: set[str] = set()
     for (planner, world), p in sorted(pooled.items()):
         t = statistics.median(p.times_s)
         s = 100 * p.success
@@ -212,8 +213,9 @@ def draw(pooled: dict[tuple[str, str], Pooled], png: Path) -> None:
             t, s, yerr=[[s - 100 * worst], [0.0]], fmt=markers.get(world, "^"), color=colour,
             markersize=8, capsize=3, markeredgecolor="black", markeredgewidth=0.6,
         )  # fmt: skip
-        ax.annotate(f"{planner}\n{world}", (t, s), textcoords="offset points", xytext=(7, -3),
-                    fontsize=7, color=colour)  # fmt: skip
+        if planner not in labelled:  # one legend entry per planner (the colour)
+            labelled.add(planner)
+            ax.plot([], [], "o", color=colour, markeredgecolor="black", label=planner)
     ax.set_xlabel("median mission time (s, simulated)")
     ax.set_ylabel("success, error ≤ 0.10 m (%, all cells pooled)")
     ax.set_ylim(0, 102)
@@ -221,6 +223,7 @@ def draw(pooled: dict[tuple[str, str], Pooled], png: Path) -> None:
                  "● built-in plume   ■ filament plume   bar: down to the worst cell",
                  fontsize=10)  # fmt: skip
     ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8, title="planner", title_fontsize=8)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png)

@@ -50,6 +50,7 @@ from companion.samples import Waypoint
 from companion.seeker import Seeker
 from companion.sensors.base import GasSensor, WindSensor
 from companion.summary import MissionMetrics, estimate_record, map_record, summary_record
+from companion.vehicle.autopilots import takeoff_climb_held_at_height
 from companion.vehicle.base import Vehicle
 from companion.vehicle.state import ON_GROUND, VehicleState
 
@@ -359,7 +360,12 @@ class MissionRunner:
             "arm", vehicle.arm, Ending(Status.ABORTED, "arm_refused", EndAction.DISARM)
         )
         self.control.airborne = True  # from here on, an ending lands
-        if by_action:
+        if by_action and takeoff_climb_held_at_height(self.state.autopilot):
+            await self._with_retries("takeoff", vehicle.takeoff, refused)
+            await self._wait_height(height_m, flying=False)  # stop the climb here ...
+            await self._engage_offboard()
+            await self._wait_height(height_m)  # ... and fly on once the autopilot says so
+        elif by_action:
             await self._with_retries("takeoff", vehicle.takeoff, refused)
             await self._wait_height(height_m)
             await self._engage_offboard()
@@ -368,15 +374,16 @@ class MissionRunner:
             await self._wait_height(height_m)
         self._event("airborne", height_m=self.state.height_m)
 
-    async def _wait_height(self, height_m: float) -> None:
-        """Until the height above take-off is reached AND the autopilot's landed state says
-        it flies; ends at once if the vehicle disarms (a take-off that never lifted off)."""
+    async def _wait_height(self, height_m: float, *, flying: bool = True) -> None:
+        """Until the height above take-off is reached AND (``flying``) the autopilot's landed
+        state says it flies; ends at once if the vehicle disarms (a take-off that never
+        lifted off)."""
         tolerance_m = self.cfg.vehicle.altitude_tolerance_m
         deadline_s = self._t() + self.cfg.vehicle.waypoint_timeout_s
         armed_seen = False
         arm_wall_s = time.monotonic()
         s = self.state
-        while not (s.height_m >= height_m - tolerance_m and s.off_the_ground):
+        while not (s.height_m >= height_m - tolerance_m and (s.off_the_ground or not flying)):
             await self._step()
             armed_seen = armed_seen or s.armed
             never_armed = time.monotonic() - arm_wall_s > ARM_SHOW_S and s.landed_state == ON_GROUND

@@ -11,7 +11,9 @@ Measured against a real PX4 (SIH SITL) and a real ArduCopter 4.6.2 SITL
   modes from the heartbeat's custom_mode itself (``arducopter_mode_name``): GUIDED is
   OFFBOARD (the app commands it), BRAKE is HOLD (stopped, nobody flying), LOITER is LOITER.
 - **Take-off.** ArduCopter never lifts off on an offboard climb from the ground (it disarms
-  after 10 s): take off with NAV_TAKEOFF, then GUIDED setpoints.
+  after 10 s): take off with NAV_TAKEOFF, then GUIDED setpoints. PX4's NAV_TAKEOFF climbs
+  to a parameter that can be stale: offboard holds the climb at the mission height
+  (``takeoff_climb_held_at_height``).
 - **Speed limit.** The autopilot's own horizontal limit is set for the mission and
   restored after (``SPEED_PARAMS``): PX4 ``MPC_XY_VEL_MAX`` (m/s; PX4 lowers
   ``MPC_XY_CRUISE`` and ``MPC_VEL_MANUAL`` to it by itself, so those are saved and
@@ -91,6 +93,15 @@ SPEED_PARAMS: dict[str, tuple[SpeedParam, ...]] = {
 
 def offboard_takeoff_supported(autopilot: str) -> bool:
     """An offboard climb from the ground: PX4 flies it, ArduCopter never lifts off."""
+    return autopilot != ARDUPILOT
+
+
+def takeoff_climb_held_at_height(autopilot: str) -> bool:
+    """PX4 climbs on NAV_TAKEOFF to its navigator's ``MIS_TAKEOFF_ALT``, which real PX4 SIH
+    once read before the app's value took (to 2.5 m in a 0.7 m mission), and it reports
+    the landed state at 1 Hz: the app takes over with offboard as soon as the height is
+    reached, before the landed state says so. ArduCopter's NAV_TAKEOFF carries the
+    altitude itself, and GUIDED setpoints are sent only once it says it flies."""
     return autopilot != ARDUPILOT
 
 

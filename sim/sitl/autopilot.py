@@ -498,6 +498,7 @@ class SitlAutopilot:
                 failsafe_sink_mps=o.failsafe_sink_mps,
                 offboard_loss_min_wall_s=o.offboard_loss_min_wall_s,
                 sticky_offboard=o.sticky_offboard,
+                stale_takeoff_alt_m=o.stale_takeoff_alt_m,
             )
             self.telemetry = TelemetryBuilder(
                 self.commander, self.dyn, self.battery, self.clock, self.origin, sensors, tel_rng

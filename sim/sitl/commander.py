@@ -170,8 +170,10 @@ class Commander(CommanderCore):
         failsafe_sink_mps: float = 0.0,
         offboard_loss_min_wall_s: float = 0.3,
         sticky_offboard: bool = False,
+        stale_takeoff_alt_m: float | None = None,
     ) -> None:
         super().__init__(params, dynamics, battery, faults, home_ned, announce)
+        self._stale_takeoff_alt_m = stale_takeoff_alt_m
         self._sink_mps = failsafe_sink_mps
         self._loss_min_wall_s = offboard_loss_min_wall_s
         self._sticky = sticky_offboard
@@ -217,10 +219,12 @@ class Commander(CommanderCore):
 
     @property
     def landed_state(self) -> LandedState:
-        if self.mode is Px4Mode.TAKEOFF and self.armed:
-            return LandedState.TAKEOFF
+        # PX4 (EXTENDED_SYS_STATE): ON_GROUND while its land detector says landed, even in a
+        # take-off; TAKEOFF once it flies towards the take-off setpoint.
         if not self.airborne:
             return LandedState.ON_GROUND
+        if self.mode is Px4Mode.TAKEOFF and self.armed:
+            return LandedState.TAKEOFF
         if self.mode is Px4Mode.LAND or (
             self.mode is Px4Mode.RETURN_TO_LAUNCH and self._rtl_descending
         ):
@@ -329,6 +333,8 @@ class Commander(CommanderCore):
             return MAV_RESULT_ACCEPTED
         if altitude_amsl_m is not None and math.isfinite(altitude_amsl_m):
             down = -(altitude_amsl_m - home_alt_amsl_m)
+        elif self._stale_takeoff_alt_m is not None:  # the navigator's old copy (see options)
+            down = self.home_ned[2] - self._stale_takeoff_alt_m
         else:
             down = self.home_ned[2] - self.params.get("MIS_TAKEOFF_ALT")
         est = self._estimate()

@@ -35,6 +35,10 @@ class SitlOptions:
       reporting a 3D fix with this eph in GPS_RAW_INT while the estimator's accuracy
       (ESTIMATOR_STATUS) stays the feed's; real PX4 SIH with the vision feed: eph 0.9 m;
       0 (default): no receiver, fix type 0;
+    * ``stale_takeoff_alt_m`` (PX4): a NAV_TAKEOFF without an altitude climbs to this,
+      whatever MIS_TAKEOFF_ALT was set to (real PX4 SIH: "Using default takeoff altitude:
+      2.5 m" in one flight of three, although mavsdk's set_takeoff_altitude(0.7) had been
+      acknowledged); None (default): MIS_TAKEOFF_ALT;
     * ``xy_speed_max_mps``: the autopilot's horizontal speed limit at boot (PX4
       MPC_XY_VEL_MAX, ArduPilot WPNAV_SPEED; real defaults 12 and 10 m/s); None: the
       vehicle's ``max_speed_mps`` (the Qball);
@@ -83,6 +87,7 @@ class SitlOptions:
     gps_error_m: float = 0.0
     gps_error_tau_s: float = 30.0
     receiver_eph_m: float = 0.0
+    stale_takeoff_alt_m: float | None = None
     xy_speed_max_mps: float | None = None
     cold_start_s: float = 0.0
     stream_rates_hz: dict[str, float] = field(default_factory=dict)
@@ -102,6 +107,8 @@ class SitlOptions:
             raise ValueError(f"height_bias_m must be within +-10 m, got {self.height_bias_m}")
         if not self.gps_error_tau_s > 0.0:
             raise ValueError(f"gps_error_tau_s must be > 0, got {self.gps_error_tau_s}")
+        if self.stale_takeoff_alt_m is not None and not 0.0 < self.stale_takeoff_alt_m <= 120.0:
+            raise ValueError("stale_takeoff_alt_m must be in (0, 120]")
         if self.xy_speed_max_mps is not None and not 0.0 < self.xy_speed_max_mps <= 20.0:
             raise ValueError(f"xy_speed_max_mps must be in (0, 20], got {self.xy_speed_max_mps}")
         for group, hz in self.stream_rates_hz.items():

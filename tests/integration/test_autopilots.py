@@ -185,6 +185,32 @@ def test_two_missions_in_a_row(qball: Config, tmp_path: Path, autopilot: str) ->
     assert flights[0].after.mode == ("HOLD" if autopilot == "px4" else "STABILIZE")
 
 
+def test_a_stale_px4_takeoff_altitude_is_held_at_the_mission_height(
+    qball: Config, tmp_path: Path
+) -> None:
+    """Real PX4 SIH once took off to its default MIS_TAKEOFF_ALT (2.5 m) although the app's
+    0.7 m had been acknowledged, and said it flew (EXTENDED_SYS_STATE, 1 Hz) only at
+    1.75 m. The stand-in's navigator keeps the stale 2.5 m and climbs at 1 m/s (SIH's
+    MPC_TKO_SPEED 1.5): the app must stop the climb at the mission height itself."""
+    heights: list[float] = []
+
+    async def climb(runner: MissionRunner, sitl: SitlThread) -> None:
+        await wait_phase(runner, Phase.TAKEOFF, 60.0)
+        while runner.phase in (Phase.TAKEOFF, *SEARCH):
+            heights.append(-sitl.vehicle_state().down_m)
+            await asyncio.sleep(0.02)
+
+    flight = fly(
+        short(qball), tmp_path, during=climb, stale_takeoff_alt_m=2.5, vertical_speed_mps=1.0
+    )
+    assert flight.summary["status"] == "completed", flight.summary["stop_reason"]
+    assert len(heights) > 50
+    assert max(heights) <= qball.arena.altitude_m + 0.25, max(heights)
+    (airborne,) = events(flight, "airborne")
+    assert abs(airborne["height_m"] - qball.arena.altitude_m) <= 0.25
+    assert landed(flight)
+
+
 @pytest.mark.parametrize("bias_m", [-0.5, 0.5])
 def test_a_boot_height_bias_does_not_change_the_flight_height(
     qball: Config, tmp_path: Path, bias_m: float

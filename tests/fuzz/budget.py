@@ -17,3 +17,8 @@ def long_run() -> bool:
 def examples(ci: int, long: int) -> int:
     """The number of generated examples (or flights) for this run."""
     return long if long_run() else ci
+
+
+def timeout_s() -> int:
+    """pytest-timeout for one fuzz test: the suite's 300 s, or an hour for the long budget."""
+    return examples(300, 3600)

@@ -16,13 +16,14 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import pytest
 import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from companion.cli import main
 from companion.config import default_config_path
-from tests.fuzz.budget import examples
+from tests.fuzz.budget import examples, timeout_s
 
 BASE: dict[str, Any] = tomllib.loads(default_config_path().read_text(encoding="utf-8"))
 
@@ -101,6 +102,7 @@ def _named(err: str, done: list[tuple[str, tuple[str, ...]]]) -> bool:
     return False
 
 
+@pytest.mark.timeout(timeout_s())
 @settings(
     max_examples=examples(150, 5000),
     deadline=None,
@@ -149,6 +151,7 @@ def _get(table: dict[str, Any], path: tuple[str, ...]) -> Any:
     return table
 
 
+@pytest.mark.timeout(timeout_s())
 @settings(
     max_examples=examples(6, 100),
     deadline=None,

@@ -12,13 +12,14 @@ import asyncio
 import os
 from collections.abc import Callable
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from companion.config import ArenaConfig, SerialPortConfig
 from companion.sensors.base import GasReading, WindReading
 from companion.sensors.serial import SerialGasSensor, SerialWindSensor
-from tests.fuzz.budget import examples
+from tests.fuzz.budget import examples, timeout_s
 
 numbers = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
@@ -42,9 +43,9 @@ chunks = st.lists(
 )
 
 
-async def _until(condition: Callable[[], bool], timeout_s: float) -> bool:
+async def _until(condition: Callable[[], bool], limit_s: float) -> bool:
     try:
-        async with asyncio.timeout(timeout_s):
+        async with asyncio.timeout(limit_s):
             while not condition():
                 await asyncio.sleep(0.002)
     except TimeoutError:
@@ -100,12 +101,14 @@ def _run(garbage: list[bytes], wind: bool) -> None:
         os.close(master)
 
 
+@pytest.mark.timeout(timeout_s())
 @settings(max_examples=examples(60, 3000), deadline=None)
 @given(chunks)
 def test_generated_gas_lines_never_crash_the_reader(garbage: list[bytes]) -> None:
     _run(garbage, wind=False)
 
 
+@pytest.mark.timeout(timeout_s())
 @settings(max_examples=examples(40, 2000), deadline=None)
 @given(chunks)
 def test_generated_anemometer_lines_never_crash_the_reader(garbage: list[bytes]) -> None:

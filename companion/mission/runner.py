@@ -360,15 +360,15 @@ class MissionRunner:
             "arm", vehicle.arm, Ending(Status.ABORTED, "arm_refused", EndAction.DISARM)
         )
         self.control.airborne = True  # from here on, an ending lands
-        if by_action and takeoff_climb_held_at_height(self.state.autopilot):
+        if by_action:
             await self._with_retries("takeoff", vehicle.takeoff, refused)
-            await self._wait_height(height_m, flying=False)  # stop the climb here ...
+            # On PX4 offboard stops the climb at the height, before the landed state says
+            # it flies (then waited for); elsewhere offboard comes once both hold.
+            held = takeoff_climb_held_at_height(self.state.autopilot)
+            await self._wait_height(height_m, flying=not held)
             await self._engage_offboard()
-            await self._wait_height(height_m)  # ... and fly on once the autopilot says so
-        elif by_action:
-            await self._with_retries("takeoff", vehicle.takeoff, refused)
-            await self._wait_height(height_m)
-            await self._engage_offboard()
+            if held:
+                await self._wait_height(height_m)
         else:  # an offboard climb: the setpoint is already at mission height
             await self._engage_offboard()
             await self._wait_height(height_m)
@@ -454,8 +454,11 @@ class MissionRunner:
             carrot = step_towards(c.carrot, (wp.x_m, wp.y_m), vc.max_speed_mps * dt_s)
             if carrot != c.carrot or self.vehicle.last_setpoint is None:
                 c.carrot = carrot
-                ff = carrot_velocity(carrot, (wp.x_m, wp.y_m), vc.max_speed_mps)
-                velocity = ff if vc.velocity_feed_forward else (0.0, 0.0)
+                velocity = (
+                    carrot_velocity(carrot, (wp.x_m, wp.y_m), vc.max_speed_mps)
+                    if vc.velocity_feed_forward
+                    else (0.0, 0.0)
+                )
                 await self.vehicle.set_setpoint(carrot[0], carrot[1], self._height_m, velocity)
             x, y = self._here()
             next_wp: Waypoint | bool | None = False

@@ -369,14 +369,15 @@ class Px4Sih(RealAutopilot):
             return
         g = self._rng.gauss
         roll, pitch, yaw = self._attitude
+        north, east, down = (v + g(0.0, self.noise_m) for v in (s.north_m, s.east_m, -s.height_m))
         if self.feed == "odometry":
             self.monitor.conn.mav.odometry_send(
                 int(time.monotonic() * 1e6),
                 MAV_FRAME_LOCAL_NED,
                 MAV_FRAME_LOCAL_NED,  # the velocity in local NED too
-                s.north_m + g(0.0, self.noise_m),
-                s.east_m + g(0.0, self.noise_m),
-                -s.height_m + g(0.0, self.noise_m),
+                north,
+                east,
+                down,
                 [math.nan, 0.0, 0.0, 0.0],  # no attitude: PX4 keeps its own
                 s.vn_mps,
                 s.ve_mps,
@@ -393,9 +394,9 @@ class Px4Sih(RealAutopilot):
             return
         self.monitor.conn.mav.vision_position_estimate_send(
             int(time.monotonic() * 1e6),
-            s.north_m + g(0.0, self.noise_m),
-            s.east_m + g(0.0, self.noise_m),
-            -s.height_m + g(0.0, self.noise_m),
+            north,
+            east,
+            down,
             roll,
             pitch,
             yaw,

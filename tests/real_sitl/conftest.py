@@ -35,27 +35,23 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 def start_autopilot(name: str, workdir: Path) -> RealAutopilot:
     """A started autopilot (the caller stops it), or a skip when it is not built."""
+    autopilot: RealAutopilot
     if name == "px4":
         build = px4_build_dir()
         if build is None:
             pytest.skip("PX4 SIH not built (PLUME_SEEKER_PX4 or ~/.cache/plume-seeker/px4)")
-        px4 = Px4Sih(build, workdir)
-        try:
-            px4.start()
-        except BaseException:
-            px4.stop()
-            raise
-        return px4
-    binary = arducopter_binary()
-    if binary is None:
-        pytest.skip("ArduCopter SITL not built (PLUME_SEEKER_ARDUCOPTER or the cache)")
-    copter = ArduCopterSitl(binary, workdir)
+        autopilot = Px4Sih(build, workdir)
+    else:
+        binary = arducopter_binary()
+        if binary is None:
+            pytest.skip("ArduCopter SITL not built (PLUME_SEEKER_ARDUCOPTER or the cache)")
+        autopilot = ArduCopterSitl(binary, workdir)
     try:
-        copter.start()
+        autopilot.start()
     except BaseException:
-        copter.stop()
+        autopilot.stop()
         raise
-    return copter
+    return autopilot
 
 
 @pytest.fixture(params=["arducopter", "px4"])

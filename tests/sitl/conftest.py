@@ -81,6 +81,18 @@ class Flyer:
         await self.wait_until(self.telemetry.in_air, bool, timeout_s)
         await self.wait_until(self.telemetry.flight_mode, lambda m: m.name == "HOLD", timeout_s)
 
+    async def hover_in_offboard(self, speed_factor: float) -> None:
+        """Healthy, take off to 0.4 m, then OFFBOARD holding where the climb ended."""
+        t = self.telemetry
+        await self.wait_until(t.health_all_ok, bool, 10.0)
+        await self.action.set_takeoff_altitude(0.4)
+        await self.action.arm()
+        await self.take_off(10.0 / speed_factor + 5.0)
+        n, e, d = await self.position_ned()
+        await self.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+        await self.offboard.start()
+        await self.wait_until(t.flight_mode, lambda m: m.name == "OFFBOARD", 3.0)
+
     async def position_ned(self) -> tuple[float, float, float]:
         pv = await self.telemetry.position_velocity_ned()
         return pv.position.north_m, pv.position.east_m, pv.position.down_m

@@ -15,18 +15,6 @@ POSCTL_CUSTOM_MODE = 3 << 16
 OFFBOARD_CUSTOM_MODE = 6 << 16
 
 
-async def _hover_in_offboard(c: Any, k: float) -> None:
-    t = c.telemetry
-    await c.wait_until(t.health_all_ok, bool, 10.0)
-    await c.action.set_takeoff_altitude(0.4)
-    await c.action.arm()
-    await c.take_off(10.0 / k + 5.0)
-    n, e, d = await c.position_ned()
-    await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
-    await c.offboard.start()
-    await c.wait_until(t.flight_mode, lambda m: m == FlightMode.OFFBOARD, 3.0)
-
-
 @pytest.mark.parametrize("speed_factor", [1.0, 5.0])
 def test_setpoint_loss_falls_back_to_posctl_like_px4_and_returns_to_offboard(
     cfg: Any, make_opts: Any, sitl_env: Any, speed_factor: float
@@ -36,7 +24,7 @@ def test_setpoint_loss_falls_back_to_posctl_like_px4_and_returns_to_offboard(
     async def main() -> dict[str, Any]:
         opts = make_opts(cfg, speed_factor=speed_factor, vertical_speed_mps=0.3)
         async with sitl_env.running(cfg, opts) as sitl, sitl_env.client(sitl.client_url) as c:
-            await _hover_in_offboard(c, speed_factor)
+            await c.hover_in_offboard(speed_factor)
             rec = sitl_env.Recorder(c, ["HEARTBEAT", "SYS_STATUS", "STATUSTEXT"])
             await asyncio.sleep(0.3)
             sitl.inject("drop_setpoints", duration_s=gap_sim_s)
@@ -110,7 +98,7 @@ def test_offboard_loss_switches_to_the_mode_com_obl_rc_act_names(
             cfg, speed_factor=k, vertical_speed_mps=0.3, params=(("COM_OBL_RC_ACT", action),)
         )
         async with sitl_env.running(cfg, opts) as sitl, sitl_env.client(sitl.client_url) as c:
-            await _hover_in_offboard(c, k)
+            await c.hover_in_offboard(k)
             sitl.inject("drop_setpoints")  # for good
             await c.wait_until(c.telemetry.flight_mode, lambda m: m.name != "OFFBOARD", 5.0)
             texts = sitl_env.Recorder(c, ["STATUSTEXT"])

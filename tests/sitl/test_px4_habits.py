@@ -18,14 +18,7 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState
 async def _offboard_flight_landed_from_offboard(c: Any, k: float) -> None:
     """What the app does: takeoff, offboard, then land() straight from OFFBOARD."""
     t = c.telemetry
-    await c.wait_until(t.health_all_ok, bool, 10.0)
-    await c.action.set_takeoff_altitude(0.4)
-    await c.action.arm()
-    await c.take_off(10.0 / k + 5.0)
-    n, e, d = await c.position_ned()
-    await c.offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
-    await c.offboard.start()
-    await c.wait_until(t.flight_mode, lambda m: m == FlightMode.OFFBOARD, 3.0)
+    await c.hover_in_offboard(k)
     await c.action.land()
     await c.wait_until(t.landed_state, lambda s: s == LandedState.ON_GROUND, 10.0 / k + 5.0)
     await c.wait_until(t.armed, lambda a: not a, 4.0 / k + 3.0)

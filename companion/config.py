@@ -349,6 +349,13 @@ class PlannerConfig(_Model):
     sweep_spacing_m: float = Field(
         0.35, gt=0.0, description="surge-lmls: then crosswind lines this far apart, upwind"
     )
+    end_probe_legs: int = Field(
+        0, ge=0, le=100,
+        description="surge-lmls: ends agreed: a zigzag up the axis (approach_*), at most this many legs",
+    )  # fmt: skip
+    end_probe_back_m: float = Field(
+        0.1, ge=0.0, description="surge-lmls: ... starting this far downwind of the agreed end"
+    )
     surge_waypoint_budget: int = Field(
         60, ge=1, le=10_000, description="surge-lmls: its waypoint budget (legs are abandoned)"
     )
@@ -367,7 +374,8 @@ class PlannerConfig(_Model):
     def _check(self) -> PlannerConfig:
         if self.t_min > self.t0:
             raise ValueError("t_min must not exceed t0")
-        if math.isfinite(self.approach_reading) and 2.0 * self.approach_half_m < self.gamma_m:
+        zigzag = math.isfinite(self.approach_reading) or self.end_probe_legs > 0
+        if zigzag and 2.0 * self.approach_half_m < self.gamma_m:
             raise ValueError("approach_half_m must be at least gamma_m / 2 (each leg >= gamma)")
         return self
 

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from companion.config import PlannerConfig
+from companion.planner.approach import UpwindZigzag
 from companion.planner.geofence import Geofence, Vec, rotate, unit
 from companion.planner.variants import ScaleFree, ends_agree
 from companion.samples import Sample
@@ -48,7 +49,7 @@ from companion.samples import Sample
 if TYPE_CHECKING:
     from companion.seeker import Seeker
 
-Mode = Literal["search", "surge", "cast", "reacquire", "refine"]
+Mode = Literal["search", "surge", "cast", "reacquire", "probe", "refine"]
 
 
 def downwind_edges(fence: Geofence, wind_dir: Vec, min_cos: float) -> list[Vec]:
@@ -125,6 +126,7 @@ class SurgeLmls(ScaleFree):
         self._cast_centre: Vec | None = None
         self._ends: list[Vec] = []
         self._lost_n = 0  # times the casts lost the plume since the last search
+        self._probe: UpwindZigzag | None = None
 
     # ------------------------------------------------------------------ input
     def observe(self, sample: Sample, detection: bool) -> bool:
@@ -147,6 +149,11 @@ class SurgeLmls(ScaleFree):
     # ----------------------------------------------------------------- output
     def next_point(self, seeker: Seeker, p: Vec, leg_mean: float) -> Vec | None:
         hits, self._leg_hits = self._leg_hits, []
+        if self.mode == "probe":
+            point = self._probe_point(seeker, p, bool(hits))
+            if point is not None:
+                return point
+            self.mode = "refine"
         if self.mode == "refine":
             return self._refine(seeker, p)
         if hits:
@@ -165,8 +172,8 @@ class SurgeLmls(ScaleFree):
             end = self._surge_from if self._surge_from is not None else p
             self._ends.append(end.copy())
             if self._ends_agree(seeker):
-                self.mode = "refine"
-                return self._refine(seeker, p)
+                self.mode = "probe" if self._pc.end_probe_legs > 0 else "refine"
+                return self.next_point(seeker, p, leg_mean)
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
         if self.mode == "reacquire":  # back downwind, nothing there yet: cast here
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
@@ -189,9 +196,7 @@ class SurgeLmls(ScaleFree):
     def _ends_agree(self, seeker: Seeker) -> bool:
         """The last ``end_count`` plume ends lie within ``end_agree_m`` of the newest;
         in a swinging wind (steadiness <= ``swing_steadiness``), ``swing_end_count``."""
-        pc = self._pc
-        n = pc.swing_end_count if seeker.wind_steadiness <= pc.swing_steadiness else pc.end_count
-        return ends_agree(self._ends, n, pc.end_agree_m)
+        return ends_agree(self._ends, self._agreeing_count(seeker), self._pc.end_agree_m)
 
     def _gamma(self) -> float:
         return self._pc.gamma_m
@@ -253,6 +258,26 @@ class SurgeLmls(ScaleFree):
             line = crosswind_line(fence, far - self._line_offset_m * wind_dir, wind_dir)
             if line is not None:
                 self._sweep = _nearer_end_first(list(line), p)
+
+    def _probe_point(self, seeker: Seeker, p: Vec, leg_detected: bool) -> Vec | None:
+        """The next leg of the zigzag up the axis from ``end_probe_back_m`` downwind of
+        the agreed plume end (approach.py), or None when it is over."""
+        pc = self._pc
+        u = unit(seeker.upwind())
+        if self._probe is None:
+            self._probe = UpwindZigzag(
+                seeker.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,
+                pc.end_probe_legs, pc.approach_clean_legs,
+            )  # fmt: skip
+            start = np.mean(self._ends[-self._agreeing_count(seeker):], axis=0)
+            return self._probe.next_point(p, start - pc.end_probe_back_m * u, u, False)
+        top = seeker.tracker.top()
+        b = np.array([sum(r[1] for r in top), sum(r[2] for r in top)]) / len(top)
+        return self._probe.next_point(p, b, u, leg_detected)
+
+    def _agreeing_count(self, seeker: Seeker) -> int:
+        pc = self._pc
+        return pc.swing_end_count if seeker.wind_steadiness <= pc.swing_steadiness else pc.end_count
 
     def _refine(self, seeker: Seeker, p: Vec) -> Vec | None:
         return self.refine(seeker, p)

@@ -351,7 +351,7 @@ class PlannerConfig(_Model):
     )
     end_probe_legs: int = Field(
         0, ge=0, le=100,
-        description="surge-lmls: ends agreed: a zigzag up the axis (approach_*), at most this many legs",
+        description="surge-lmls: ends agreed: zigzag up the axis (approach_*), legs at most",
     )  # fmt: skip
     end_probe_back_m: float = Field(
         0.1, ge=0.0, description="surge-lmls: ... starting this far downwind of the agreed end"

@@ -127,6 +127,7 @@ class SurgeLmls(ScaleFree):
         self._ends: list[Vec] = []
         self._lost_n = 0  # times the casts lost the plume since the last search
         self._probe: UpwindZigzag | None = None
+        self._probe_start: Vec | None = None  # where the zigzag begins, until its first leg
 
     # ------------------------------------------------------------------ input
     def observe(self, sample: Sample, detection: bool) -> bool:
@@ -172,7 +173,8 @@ class SurgeLmls(ScaleFree):
             end = self._surge_from if self._surge_from is not None else p
             self._ends.append(end.copy())
             if self._ends_agree(seeker):
-                self.mode = "probe" if self._pc.end_probe_legs > 0 else "refine"
+                ends = self._ends[-self._agreeing_count(seeker):]
+                self._start_probe(seeker, np.mean(ends, axis=0))
                 return self.next_point(seeker, p, leg_mean)
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
         if self.mode == "reacquire":  # back downwind, nothing there yet: cast here
@@ -259,18 +261,27 @@ class SurgeLmls(ScaleFree):
             if line is not None:
                 self._sweep = _nearer_end_first(list(line), p)
 
-    def _probe_point(self, seeker: Seeker, p: Vec, leg_detected: bool) -> Vec | None:
-        """The next leg of the zigzag up the axis from ``end_probe_back_m`` downwind of
-        the agreed plume end (approach.py), or None when it is over."""
+    def _start_probe(self, seeker: Seeker, end: Vec) -> None:
+        """The plume ends at ``end``: the zigzag up the axis from ``end_probe_back_m``
+        downwind of it (if ``end_probe_legs``), then the passes."""
         pc = self._pc
+        if pc.end_probe_legs == 0:
+            self.mode = "refine"
+            return
+        self.mode = "probe"
+        self._probe = UpwindZigzag(
+            seeker.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,
+            pc.end_probe_legs, pc.approach_clean_legs,
+        )  # fmt: skip
+        self._probe_start = end - pc.end_probe_back_m * unit(seeker.upwind())
+
+    def _probe_point(self, seeker: Seeker, p: Vec, leg_detected: bool) -> Vec | None:
+        """The next leg of the zigzag up the axis (approach.py), or None when it is over."""
+        assert self._probe is not None
         u = unit(seeker.upwind())
-        if self._probe is None:
-            self._probe = UpwindZigzag(
-                seeker.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,
-                pc.end_probe_legs, pc.approach_clean_legs,
-            )  # fmt: skip
-            start = np.mean(self._ends[-self._agreeing_count(seeker):], axis=0)
-            return self._probe.next_point(p, start - pc.end_probe_back_m * u, u, False)
+        if self._probe_start is not None:
+            start, self._probe_start = self._probe_start, None
+            return self._probe.next_point(p, start, u, False)
         top = seeker.tracker.top()
         b = np.array([sum(r[1] for r in top), sum(r[2] for r in top)]) / len(top)
         return self._probe.next_point(p, b, u, leg_detected)

@@ -353,6 +353,10 @@ class PlannerConfig(_Model):
         0, ge=0, le=100,
         description="surge-lmls: ends agreed: zigzag up the axis (approach_*), legs at most",
     )  # fmt: skip
+    end_probe_jump: float = Field(
+        0.0, ge=0.0, le=1.0,
+        description="surge-lmls: ... only if the median jump between plume samples is above",
+    )  # fmt: skip
     end_probe_back_m: float = Field(
         0.1, ge=0.0, description="surge-lmls: ... starting this far downwind of the agreed end"
     )

@@ -17,10 +17,17 @@ cast     A surge without a detection: crosswind legs centred on the last detecti
 reacquire  ``cast_max`` casts without one: the UAV flies back ``reacquire_back_m``
          downwind of the last plume end and climbs again; after ``reacquire_max`` such
          losses it takes the plume for a ghost (a passing puff) and searches on.
-refine   ``end_count`` surges in a row that ended within ``end_agree_m`` of each other
+probe    ``end_count`` surges in a row that ended within ``end_agree_m`` of each other
          (``swing_end_count`` in a swinging wind, whose meanders fake plume ends): the
-         plume ends there. The passes of ``refine.py`` settle the estimate there,
-         centred on the plume's upwind end (``plume_end.py``), and end the mission.
+         plume ends there. In a patchy plume (:attr:`SurgeLmls.intermittency`, the
+         median relative jump between consecutive plume samples, above
+         ``end_probe_jump``) the near field is a thin meandering thread that the passes
+         below cross too rarely, and the estimate settled 5–20 cm downwind of the source
+         (docs/benchmarks/seeker-wild.md). So the UAV first zigzags up the axis
+         (``approach.py``'s zigzag, at most ``end_probe_legs`` legs) from
+         ``end_probe_back_m`` downwind of the agreed end until two legs read nothing.
+refine   The passes of ``refine.py`` settle the estimate there, centred on the plume's
+         upwind end (``plume_end.py``), and end the mission.
 
 A plume met within ``inflow_edge_m`` of the fence's upwind edge came in from outside
 the arena (another source upwind of it): it is not followed.
@@ -128,6 +135,8 @@ class SurgeLmls(ScaleFree):
         self._lost_n = 0  # times the casts lost the plume since the last search
         self._probe: UpwindZigzag | None = None
         self._probe_start: Vec | None = None  # where the zigzag begins, until its first leg
+        self._prev_reading, self._prev_detection = 0.0, False
+        self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
 
     # ------------------------------------------------------------------ input
     def observe(self, sample: Sample, detection: bool) -> bool:
@@ -138,6 +147,10 @@ class SurgeLmls(ScaleFree):
         of the plume on its far side, so the crossing's centre is known).
         """
         self.learn(sample)
+        if detection and self._prev_detection:  # two plume samples in a row: how alike?
+            a, b = sample.reading, self._prev_reading
+            self._jumps.append(abs(a - b) / max(a, b))
+        self._prev_reading, self._prev_detection = sample.reading, detection
         if detection:
             self._last_hit = np.array([sample.x_m, sample.y_m])
             self._leg_hits.append((sample.reading, sample.x_m, sample.y_m))
@@ -173,7 +186,7 @@ class SurgeLmls(ScaleFree):
             end = self._surge_from if self._surge_from is not None else p
             self._ends.append(end.copy())
             if self._ends_agree(seeker):
-                ends = self._ends[-self._agreeing_count(seeker):]
+                ends = self._ends[-self._agreeing_count(seeker) :]
                 self._start_probe(seeker, np.mean(ends, axis=0))
                 return self.next_point(seeker, p, leg_mean)
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
@@ -261,11 +274,16 @@ class SurgeLmls(ScaleFree):
             if line is not None:
                 self._sweep = _nearer_end_first(list(line), p)
 
+    @property
+    def intermittency(self) -> float:
+        """The median relative jump between two plume samples in a row (0: none yet)."""
+        return float(np.median(self._jumps)) if self._jumps else 0.0
+
     def _start_probe(self, seeker: Seeker, end: Vec) -> None:
         """The plume ends at ``end``: the zigzag up the axis from ``end_probe_back_m``
         downwind of it (if ``end_probe_legs``), then the passes."""
         pc = self._pc
-        if pc.end_probe_legs == 0:
+        if pc.end_probe_legs == 0 or self.intermittency <= pc.end_probe_jump:
             self.mode = "refine"
             return
         self.mode = "probe"

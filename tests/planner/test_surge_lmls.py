@@ -93,6 +93,68 @@ def test_gas_at_the_upwind_fence_came_from_outside_and_is_not_followed() -> None
     assert seeker.variant.mode == "search"  # type: ignore[attr-defined]
 
 
+def test_the_plume_is_patchy_when_consecutive_plume_samples_jump() -> None:
+    smooth, patchy = _seeker(), _seeker()
+    rng = np.random.default_rng(2)
+    clean = list(np.abs(rng.normal(0, 0.03, 40)))
+    _feed(smooth, 0.0, np.full(40, 1.0), 1.0, clean)
+    _feed(patchy, 0.0, np.full(40, 1.0), 1.0, clean)
+    _feed(smooth, 4.0, np.linspace(1.0, 1.3, 20), 1.0, list(np.linspace(1.0, 2.0, 20)))
+    _feed(patchy, 4.0, np.linspace(1.0, 1.3, 20), 1.0, [1.0, 3.0, 0.8, 2.5] * 5)
+    assert smooth.variant.intermittency < 0.05  # type: ignore[attr-defined]
+    assert patchy.variant.intermittency > 0.5  # type: ignore[attr-defined]
+
+
+def _modes_and_waypoints(
+    model: str, seed: int
+) -> tuple[list[str], list[tuple[float, float]], np.ndarray]:
+    """The planner's mode after each of its waypoints in one random mission (steady wind),
+    the waypoints, and the upwind direction at the end."""
+    cfg = QBALL.with_overrides(world={"model": model})
+    modes: list[str] = []
+
+    def record(seeker: Seeker) -> None:
+        variant: Any = seeker.variant
+        plan = variant.next_point
+
+        def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
+            point = plan(s, p, leg_mean)
+            modes.append(variant.mode)
+            return point  # type: ignore[no-any-return]
+
+        variant.next_point = next_point
+
+    box: dict[str, Seeker] = {}
+    scenario = make_scenario(cfg, "random", seed, "constant")
+    run_mission(cfg, scenario, "surge-lmls",
+                on_seeker=lambda s: (box.setdefault("s", s), record(s)))  # fmt: skip
+    wps = [(w.x_m, w.y_m) for w in box["s"].waypoints]
+    return modes, wps, box["s"].upwind()
+
+
+def test_agreeing_ends_of_a_patchy_plume_are_probed_by_a_zigzag_up_the_axis() -> None:
+    modes, wps, upwind = _modes_and_waypoints("filament", 2)
+    assert "probe" in modes
+    first = modes.index("probe")
+    last = len(modes) - 1 - modes[::-1].index("probe")
+    assert modes[first - 1] == "surge" and modes[last + 1] == "refine"
+    legs = np.array(wps[first:last])  # the last may be moved to keep gamma from the UAV
+    u = upwind / np.hypot(*upwind)
+    along, across = legs @ u, legs @ np.array([-u[1], u[0]])
+    # the legs cross the axis every leg and climb upwind one pitch per leg (every two
+    # legs, as the mean wind's direction has moved a little since the zigzag began)
+    assert len(legs) >= 6
+    sides = np.sign(across - np.mean(across))
+    assert np.all(sides[1:] * sides[:-1] < 0)
+    pitch = QBALL.planner.approach_pitch_m
+    assert np.allclose(along[2:] - along[:-2], 2 * pitch, atol=0.02)
+
+
+def test_a_smooth_plume_goes_straight_to_the_passes() -> None:
+    modes, _, _ = _modes_and_waypoints("builtin", 0)
+    assert "refine" in modes and "probe" not in modes
+
+
 class _Scaled:
     """A world read by a sensor of another scale: every reading times ``factor``."""
 

@@ -40,6 +40,13 @@ class ReadingTracker:
         """The kept readings as (value, x_m, y_m), highest first."""
         return list(self._best)
 
+    def centroid(self) -> tuple[float, float]:
+        """The kept readings' centroid (x_m, y_m): the paper's estimate. Needs a reading."""
+        if not self._best:
+            raise ValueError("no reading kept yet")
+        n = len(self._best)
+        return sum(r[1] for r in self._best) / n, sum(r[2] for r in self._best) / n
+
     def __len__(self) -> int:
         return len(self._best)
 
@@ -60,9 +67,7 @@ def estimate_source(
     is over; else the centre of the most probable LMLS cell."""
     best = tracker.top()
     if not surveying and best and best[0][0] > significant:
-        n = len(best)
-        return SourceEstimate(
-            x_m=sum(r[1] for r in best) / n, y_m=sum(r[2] for r in best) / n, method="readings"
-        )
+        x_m, y_m = tracker.centroid()
+        return SourceEstimate(x_m=x_m, y_m=y_m, method="readings")
     x_m, y_m = lmap.most_probable()
     return SourceEstimate(x_m=x_m, y_m=y_m, method="map")

@@ -300,9 +300,7 @@ class SurgeLmls(ScaleFree):
         if self._probe_start is not None:
             start, self._probe_start = self._probe_start, None
             return self._probe.next_point(p, start, u, False)
-        top = seeker.tracker.top()
-        b = np.array([sum(r[1] for r in top), sum(r[2] for r in top)]) / len(top)
-        return self._probe.next_point(p, b, u, leg_detected)
+        return self._probe.next_point(p, np.array(seeker.tracker.centroid()), u, leg_detected)
 
     def _agreeing_count(self, seeker: Seeker) -> int:
         pc = self._pc

@@ -160,8 +160,7 @@ def refine_point(
 ) -> Vec | None:
     """The next crossing pass over the best readings' centroid b (refine.py), b moved to
     the plume's upwind end when ``strong`` keeps the strong readings (plume_end.py)."""
-    top = seeker.tracker.top()
-    b = np.array([sum(r[1] for r in top), sum(r[2] for r in top)]) / len(top)
+    b = np.array(seeker.tracker.centroid())
     upwind = seeker.upwind()
     if strong is not None:
         b = pass_centre(b, upwind, strong.positions(), end_across_m)

@@ -116,6 +116,10 @@ class VehicleConfig(_Model):
         1.0, ge=0.0, description="wall time between retries of a refused command"
     )
     altitude_tolerance_m: float = Field(0.08, gt=0.0, description="takeoff done within this")
+    takeoff_handover_lead_s: float = Field(
+        0.3, ge=0.0, le=5.0,
+        description="PX4: offboard takes the climb over this long (at the climb rate) early",
+    )  # fmt: skip
     land_timeout_s: float = Field(60.0, gt=0.0, description="give up waiting for the ground")
 
 

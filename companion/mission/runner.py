@@ -365,7 +365,8 @@ class MissionRunner:
             # On PX4 offboard stops the climb at the height, before the landed state says
             # it flies (then waited for); elsewhere offboard comes once both hold.
             held = takeoff_climb_held_at_height(self.state.autopilot)
-            await self._wait_height(height_m, flying=not held)
+            lead_s = self.cfg.vehicle.takeoff_handover_lead_s if held else 0.0
+            await self._wait_height(height_m, flying=not held, lead_s=lead_s)
             await self._engage_offboard()
             if held:
                 await self._wait_height(height_m)
@@ -374,16 +375,25 @@ class MissionRunner:
             await self._wait_height(height_m)
         self._event("airborne", height_m=self.state.height_m)
 
-    async def _wait_height(self, height_m: float, *, flying: bool = True) -> None:
+    async def _wait_height(
+        self, height_m: float, *, flying: bool = True, lead_s: float = 0.0
+    ) -> None:
         """Until the height above take-off is reached AND (``flying``) the autopilot's landed
         state says it flies; ends at once if the vehicle disarms (a take-off that never
-        lifted off)."""
+        lifted off). With ``lead_s`` the height counts as reached ``lead_s`` early at the
+        climb rate: the handover to offboard and the vehicle's braking take that long, and
+        a fast climb (PX4's 1–1.5 m/s) would otherwise overshoot by what a busy board adds."""
         tolerance_m = self.cfg.vehicle.altitude_tolerance_m
         deadline_s = self._t() + self.cfg.vehicle.waypoint_timeout_s
         armed_seen = False
         arm_wall_s = time.monotonic()
         s = self.state
-        while not (s.height_m >= height_m - tolerance_m and (s.off_the_ground or not flying)):
+
+        def reached() -> bool:
+            climb_mps = -s.vd_mps if math.isfinite(s.vd_mps) else 0.0
+            return s.height_m + max(climb_mps, 0.0) * lead_s >= height_m - tolerance_m
+
+        while not (reached() and (s.off_the_ground or not flying)):
             await self._step()
             armed_seen = armed_seen or s.armed
             never_armed = time.monotonic() - arm_wall_s > ARM_SHOW_S and s.landed_state == ON_GROUND

@@ -361,6 +361,10 @@ class PlannerConfig(_Model):
         0.0, ge=0.0, le=1.0,
         description="surge-lmls: ... only if the median jump between plume samples is above",
     )  # fmt: skip
+    refine_confirm_hits: int = Field(
+        0, ge=0, le=1000,
+        description="surge-lmls: passes with fewer detections found a ghost: search on (0: off)",
+    )  # fmt: skip
     end_probe_back_m: float = Field(
         0.1, ge=0.0, description="surge-lmls: ... starting this far downwind of the agreed end"
     )

@@ -136,6 +136,7 @@ class SurgeLmls(ScaleFree):
         self._probe: UpwindZigzag | None = None
         self._probe_start: Vec | None = None  # where the zigzag begins, until its first leg
         self._prev_reading, self._prev_detection = 0.0, False
+        self._refine_hits = 0  # detections since the passes began
         self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
 
     # ------------------------------------------------------------------ input
@@ -152,6 +153,7 @@ class SurgeLmls(ScaleFree):
             self._jumps.append(abs(a - b) / max(a, b))
         self._prev_reading, self._prev_detection = sample.reading, detection
         if detection:
+            self._refine_hits += self.mode == "refine"
             self._last_hit = np.array([sample.x_m, sample.y_m])
             self._leg_hits.append((sample.reading, sample.x_m, sample.y_m))
             self._since_hit = 0
@@ -167,7 +169,7 @@ class SurgeLmls(ScaleFree):
             point = self._probe_point(seeker, p, bool(hits))
             if point is not None:
                 return point
-            self.mode = "refine"
+            self._enter_refine()
         if self.mode == "refine":
             return self._refine(seeker, p)
         if hits:
@@ -284,7 +286,7 @@ class SurgeLmls(ScaleFree):
         downwind of it (if ``end_probe_legs``), then the passes."""
         pc = self._pc
         if pc.end_probe_legs == 0 or self.intermittency <= pc.end_probe_jump:
-            self.mode = "refine"
+            self._enter_refine()
             return
         self.mode = "probe"
         self._probe = UpwindZigzag(
@@ -306,5 +308,15 @@ class SurgeLmls(ScaleFree):
         pc = self._pc
         return pc.swing_end_count if seeker.wind_steadiness <= pc.swing_steadiness else pc.end_count
 
+    def _enter_refine(self) -> None:
+        self.mode, self.refiner, self._refine_hits = "refine", None, 0
+
     def _refine(self, seeker: Seeker, p: Vec) -> Vec | None:
-        return self.refine(seeker, p)
+        """The next pass; None: the mission ends. With ``refine_confirm_hits``, passes
+        that met the plume fewer times than that found a ghost's ends (a distractor's
+        passing puffs): back to the search."""
+        point = self.refine(seeker, p)
+        if point is None and self._refine_hits < self._pc.refine_confirm_hits:
+            self.mode, self._ends, self._lost_n = "search", [], 0
+            return self._search(seeker, p)
+        return point

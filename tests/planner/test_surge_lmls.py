@@ -189,3 +189,36 @@ def test_the_seeker_holds_no_part_of_the_world_or_the_scenario() -> None:
     config_types = (Config, type(QBALL.world), type(QBALL.scenario), type(QBALL.sitl))
     assert not [k for k, v in vars(seeker).items() if isinstance(v, config_types)]
     assert not [k for k, v in vars(seeker.settings).items() if isinstance(v, config_types)]
+
+
+def test_passes_that_never_meet_the_plume_found_a_ghost_and_the_search_goes_on() -> None:
+    """Field profile, tuning seed 912: the UAV climbs a distractor's plume (a puff source
+    outside the field) and its ends agree 5 m inside the upwind fence; the passes there
+    read clean air. Off, that counts as settled and the mission ends 18 m from the source;
+    with ``refine_confirm_hits`` the search goes on."""
+    field = load_config("config/field.toml")
+    runs = {}
+    for hits in (0, 1):
+        planner = {"refine_confirm_hits": hits}
+        cfg = field.with_overrides(world={"model": "builtin"}, planner=planner)
+        scenario = make_scenario(cfg, "random", 912, "constant", "random")
+        modes: list[str] = []
+
+        def record(seeker: Seeker, modes: list[str] = modes) -> None:
+            variant: Any = seeker.variant
+            plan = variant.next_point
+
+            def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
+                point = plan(s, p, leg_mean)
+                modes.append(variant.mode)
+                return point  # type: ignore[no-any-return]
+
+            variant.next_point = next_point
+
+        runs[hits] = (run_mission(cfg, scenario, "surge-lmls", on_seeker=record), modes)
+    off, off_modes = runs[0]
+    on, on_modes = runs[1]
+    assert off["stop_reason"] == "high_reading" and off["error_m"] > 5.0
+    assert "search" not in off_modes[off_modes.index("refine") :]
+    assert "search" in on_modes[on_modes.index("refine") :]  # the ghost let go
+    assert on["error_m"] < 1.5 < off["error_m"], (on["error_m"], off["error_m"])

@@ -105,6 +105,19 @@ def test_the_plume_is_patchy_when_consecutive_plume_samples_jump() -> None:
     assert patchy.variant.intermittency > 0.5  # type: ignore[attr-defined]
 
 
+def _record_modes(seeker: Seeker, modes: list[str]) -> None:
+    """Append the planner's mode to ``modes`` after each of its waypoints."""
+    variant: Any = seeker.variant
+    plan = variant.next_point
+
+    def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
+        point = plan(s, p, leg_mean)
+        modes.append(variant.mode)
+        return point  # type: ignore[no-any-return]
+
+    variant.next_point = next_point
+
+
 def _modes_and_waypoints(
     model: str, seed: int
 ) -> tuple[list[str], list[tuple[float, float]], np.ndarray]:
@@ -113,21 +126,10 @@ def _modes_and_waypoints(
     cfg = QBALL.with_overrides(world={"model": model})
     modes: list[str] = []
 
-    def record(seeker: Seeker) -> None:
-        variant: Any = seeker.variant
-        plan = variant.next_point
-
-        def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
-            point = plan(s, p, leg_mean)
-            modes.append(variant.mode)
-            return point  # type: ignore[no-any-return]
-
-        variant.next_point = next_point
-
     box: dict[str, Seeker] = {}
     scenario = make_scenario(cfg, "random", seed, "constant")
     run_mission(cfg, scenario, "surge-lmls",
-                on_seeker=lambda s: (box.setdefault("s", s), record(s)))  # fmt: skip
+                on_seeker=lambda s: (box.setdefault("s", s), _record_modes(s, modes)))  # fmt: skip
     wps = [(w.x_m, w.y_m) for w in box["s"].waypoints]
     return modes, wps, box["s"].upwind()
 
@@ -203,19 +205,10 @@ def test_passes_that_never_meet_the_plume_found_a_ghost_and_the_search_goes_on()
         cfg = field.with_overrides(world={"model": "builtin"}, planner=planner)
         scenario = make_scenario(cfg, "random", 912, "constant", "random")
         modes: list[str] = []
-
-        def record(seeker: Seeker, modes: list[str] = modes) -> None:
-            variant: Any = seeker.variant
-            plan = variant.next_point
-
-            def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
-                point = plan(s, p, leg_mean)
-                modes.append(variant.mode)
-                return point  # type: ignore[no-any-return]
-
-            variant.next_point = next_point
-
-        runs[hits] = (run_mission(cfg, scenario, "surge-lmls", on_seeker=record), modes)
+        summary = run_mission(
+            cfg, scenario, "surge-lmls", on_seeker=lambda s, m=modes: _record_modes(s, m)
+        )
+        runs[hits] = (summary, modes)
     off, off_modes = runs[0]
     on, on_modes = runs[1]
     assert off["stop_reason"] == "high_reading" and off["error_m"] > 5.0

@@ -134,7 +134,6 @@ class SurgeLmls(ScaleFree):
         self._ends: list[Vec] = []
         self._lost_n = 0  # times the casts lost the plume since the last search
         self._probe: UpwindZigzag | None = None
-        self._probe_start: Vec | None = None  # where the zigzag begins, until its first leg
         self._prev_reading, self._prev_detection = 0.0, False
         self._refine_hits = 0  # detections since the passes began
         self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
@@ -180,8 +179,7 @@ class SurgeLmls(ScaleFree):
                 return self._go(seeker, p, origin + self._pc.surge_m * u)
             # Gas at the fence's upwind edge came in from outside the arena (a source
             # there, not the one sought): ignore it and go on searching.
-            self.mode, self._ends, self._lost_n = "search", [], 0
-            return self._search(seeker, p)
+            return self._search_again(seeker, p)
         if self.mode == "search":
             return self._search(seeker, p)
         if self.mode == "surge":  # the surge met nothing: the plume ends near its start
@@ -189,8 +187,7 @@ class SurgeLmls(ScaleFree):
             self._ends.append(end.copy())
             if self._ends_agree(seeker):
                 ends = self._ends[-self._agreeing_count(seeker) :]
-                self._start_probe(seeker, np.mean(ends, axis=0))
-                return self.next_point(seeker, p, leg_mean)
+                return self._start_probe(seeker, p, np.mean(ends, axis=0))
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
         if self.mode == "reacquire":  # back downwind, nothing there yet: cast here
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
@@ -243,11 +240,15 @@ class SurgeLmls(ScaleFree):
         end = self._ends[-1] if self._ends else self._last_hit
         self._lost_n += 1
         if self._lost_n > self._pc.reacquire_max:  # a ghost: back to the search
-            self.mode, self._ends, self._lost_n = "search", [], 0
-            return self._search(seeker, p)
+            return self._search_again(seeker, p)
         self.mode = "reacquire"
         base = p if end is None else end
         return self._go(seeker, p, base - self._pc.reacquire_back_m * unit(seeker.upwind()))
+
+    def _search_again(self, seeker: Seeker, p: Vec) -> Vec:
+        """The plume followed was not the source's: forget its ends, search on."""
+        self.mode, self._ends, self._lost_n = "search", [], 0
+        return self._search(seeker, p)
 
     def _search(self, seeker: Seeker, p: Vec) -> Vec:
         pc = self._pc
@@ -281,28 +282,26 @@ class SurgeLmls(ScaleFree):
         """The median relative jump between two plume samples in a row (0: none yet)."""
         return float(np.median(self._jumps)) if self._jumps else 0.0
 
-    def _start_probe(self, seeker: Seeker, end: Vec) -> None:
-        """The plume ends at ``end``: the zigzag up the axis from ``end_probe_back_m``
-        downwind of it (if ``end_probe_legs``), then the passes."""
+    def _start_probe(self, seeker: Seeker, p: Vec, end: Vec) -> Vec | None:
+        """The plume ends at ``end``: the first leg of the zigzag up the axis from
+        ``end_probe_back_m`` downwind of it (if ``end_probe_legs``), else the passes."""
         pc = self._pc
         if pc.end_probe_legs == 0 or self.intermittency <= pc.end_probe_jump:
             self._enter_refine()
-            return
+            return self._refine(seeker, p)
         self.mode = "probe"
         self._probe = UpwindZigzag(
             seeker.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,
             pc.end_probe_legs, pc.approach_clean_legs,
         )  # fmt: skip
-        self._probe_start = end - pc.end_probe_back_m * unit(seeker.upwind())
+        u = unit(seeker.upwind())
+        return self._probe.next_point(p, end - pc.end_probe_back_m * u, u, False)
 
     def _probe_point(self, seeker: Seeker, p: Vec, leg_detected: bool) -> Vec | None:
         """The next leg of the zigzag up the axis (approach.py), or None when it is over."""
         assert self._probe is not None
-        u = unit(seeker.upwind())
-        if self._probe_start is not None:
-            start, self._probe_start = self._probe_start, None
-            return self._probe.next_point(p, start, u, False)
-        return self._probe.next_point(p, np.array(seeker.tracker.centroid()), u, leg_detected)
+        centre = np.array(seeker.tracker.centroid())
+        return self._probe.next_point(p, centre, unit(seeker.upwind()), leg_detected)
 
     def _agreeing_count(self, seeker: Seeker) -> int:
         pc = self._pc
@@ -317,6 +316,5 @@ class SurgeLmls(ScaleFree):
         passing puffs): back to the search."""
         point = self.refine(seeker, p)
         if point is None and self._refine_hits < self._pc.refine_confirm_hits:
-            self.mode, self._ends, self._lost_n = "search", [], 0
-            return self._search(seeker, p)
+            return self._search_again(seeker, p)
         return point

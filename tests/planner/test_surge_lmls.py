@@ -125,7 +125,6 @@ def _modes_and_waypoints(
     the waypoints, and the upwind direction at the end."""
     cfg = QBALL.with_overrides(world={"model": model})
     modes: list[str] = []
-
     box: dict[str, Seeker] = {}
     scenario = make_scenario(cfg, "random", seed, "constant")
     run_mission(cfg, scenario, "surge-lmls",

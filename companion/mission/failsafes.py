@@ -121,6 +121,38 @@ class FailsafeFence:
         return self.distance_outside_m(x_m, y_m) > self.tolerance_m
 
 
+@dataclass(slots=True)
+class HeightFence:
+    """The vertical fence's way back: *off* beyond ``tolerance_m`` of the mission height;
+    a vehicle that was off goes on only once it is back within half the tolerance, or has
+    stayed within the tolerance for ``settle_s`` (a vehicle whose height holds a bias
+    inside the band must not wait for ever). The hysteresis keeps one excursion one
+    excursion: a height that jitters across the tolerance's edge on the way back is not a
+    new one. Times are mission seconds."""
+
+    target_m: float
+    tolerance_m: float
+    settle_s: float = 1.0
+    _back_since_s: float | None = None
+
+    def off(self, height_m: float) -> bool:
+        """Beyond the tolerance (a non-finite height counts as off)."""
+        return not abs(height_m - self.target_m) <= self.tolerance_m
+
+    def back(self, height_m: float, now_s: float) -> bool:
+        """Fed every tick of an excursion (off or not): True once the flight may go on."""
+        if self.off(height_m):
+            self._back_since_s = None
+            return False
+        if self._back_since_s is None:
+            self._back_since_s = now_s
+        near = abs(height_m - self.target_m) <= self.tolerance_m / 2.0
+        if near or now_s - self._back_since_s >= self.settle_s:
+            self._back_since_s = None
+            return True
+        return False
+
+
 def below_reserve(battery_remaining: float, reserve: float) -> bool:
     """At or below the reserve; an unknown (NaN) charge is not treated as low (the
     supervisor's battery watch holds and then lands on it instead).

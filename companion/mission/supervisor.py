@@ -19,8 +19,8 @@ while a pilot flies, nothing is commanded.
   back inside by ``arena.geofence_margin_m``; still outside after ``outside_fence_hold_s``
   → land;
 - vertical fence: the height above take-off more than ``height_tolerance_m`` from
-  ``arena.altitude_m`` → hold (the setpoint is at mission height); back within → go on;
-  out for ``outside_fence_hold_s`` → land;
+  ``arena.altitude_m`` → hold (the setpoint is at mission height); go on once back within
+  half the tolerance, or within it for a second; out for ``outside_fence_hold_s`` → land;
 - gas sensor stale or NaN → hold; fresh again → go on; stale for ``sensor_timeout_s`` →
   finish and land.
 """
@@ -35,7 +35,13 @@ from typing import Any, Protocol
 from companion.config import Config
 from companion.mission.clock import MissionClock
 from companion.mission.control import Control
-from companion.mission.failsafes import Edge, FailsafeFence, Watch, below_reserve
+from companion.mission.failsafes import (
+    Edge,
+    FailsafeFence,
+    HeightFence,
+    Watch,
+    below_reserve,
+)
 from companion.mission.phases import EndAction, Ending, EndMission, Status
 from companion.sensors.base import GasSensor
 from companion.vehicle.base import Vehicle
@@ -70,6 +76,7 @@ class FailsafeSupervisor:
         self.sensor_watch = Watch("sensor", fs.sensor_timeout_s)
         self.fence_watch = Watch("geofence", fs.outside_fence_hold_s)
         self.height_watch = Watch("height", fs.outside_fence_hold_s)
+        self.height_fence = HeightFence(cfg.arena.altitude_m, fs.height_tolerance_m)
         self._returning = False  # back within the tolerance, not yet inside by the margin
         self.battery_watch = Watch("battery", fs.sensor_timeout_s)
         self.gas: GasSensor | None = None  # set once the sensors run
@@ -211,21 +218,19 @@ class FailsafeSupervisor:
         c = self.control
         if not (c.airborne and c.watch_height):
             return
-        target = self.cfg.arena.altitude_m
-        tolerance = self.cfg.failsafe.height_tolerance_m
-        off = not abs(s.height_m - target) <= tolerance  # NaN counts as off
-        edge = self.height_watch.update(off, now)
-        if edge is Edge.ENTERED:
+        fence = self.height_fence
+        edge = self.height_watch.update(fence.off(s.height_m), now)
+        if edge is Edge.ENTERED and "height" not in c.paused:
             c.paused.add("height")
-            self.report("height", "return_to_height", height_m=s.height_m, target_m=target)
+            self.report("height", "return_to_height", height_m=s.height_m, target_m=fence.target_m)
             if c.offboard_engaged:
-                await self.vehicle.set_setpoint(*c.carrot, target)
-        elif edge is Edge.CLEARED:
+                await self.vehicle.set_setpoint(*c.carrot, fence.target_m)
+        elif edge is Edge.EXPIRED:
+            self.report("height", "land", height_m=s.height_m, target_m=fence.target_m)
+            raise EndMission(Ending(Status.ABORTED, "height_fence", EndAction.LAND))
+        if "height" in c.paused and fence.back(s.height_m, now):
             c.paused.discard("height")
             self.report("height", "resume", height_m=s.height_m)
-        elif edge is Edge.EXPIRED:
-            self.report("height", "land", height_m=s.height_m, target_m=target)
-            raise EndMission(Ending(Status.ABORTED, "height_fence", EndAction.LAND))
 
     def _sensor(self, now: float) -> None:
         c = self.control

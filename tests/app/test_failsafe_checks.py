@@ -8,7 +8,7 @@ import pytest
 
 from companion.config import ArenaConfig
 from companion.mission.carrot import carrot_velocity, step_towards
-from companion.mission.failsafes import Edge, FailsafeFence, Watch, below_reserve
+from companion.mission.failsafes import Edge, FailsafeFence, HeightFence, Watch, below_reserve
 from companion.mission.sampling import Track
 
 
@@ -57,6 +57,25 @@ def test_outside_only_beyond_the_tolerance() -> None:
     assert f.outside(-0.25, -0.25)  # corner: 0.35 m away diagonally
     assert f.outside(math.nan, 1.0)
     assert f.distance_outside_m(1.0, 1.0) == 0.0
+
+
+def test_the_vertical_fence_goes_on_only_well_back_and_a_jitter_at_its_edge_is_one_excursion() -> (
+    None
+):
+    fence = HeightFence(target_m=0.7, tolerance_m=0.25, settle_s=1.0)
+    assert fence.off(0.44) and fence.off(math.nan) and not fence.off(0.46)
+    # climbing back: just inside the edge, a jitter out and in, then within half the band
+    heights = [(0.0, 0.30), (1.0, 0.451), (1.1, 0.448), (1.2, 0.455), (1.3, 0.50), (1.4, 0.58)]
+    assert [fence.back(h, t) for t, h in heights] == [False] * 5 + [True]
+
+
+def test_a_height_that_holds_a_bias_inside_the_band_goes_on_after_settling() -> None:
+    fence = HeightFence(target_m=0.7, tolerance_m=0.25, settle_s=1.0)
+    heights = [(0.0, 0.50), (0.5, 0.51), (0.99, 0.50), (1.0, 0.51)]
+    assert [fence.back(h, t) for t, h in heights] == [False, False, False, True]
+    # the settling restarts whenever the height leaves the band
+    heights = [(2.0, 0.50), (2.6, 0.40), (3.0, 0.50), (3.9, 0.50), (4.0, 0.50)]
+    assert [fence.back(h, t) for t, h in heights] == [False, False, False, False, True]
 
 
 def test_battery_reserve_treats_unknown_charge_as_not_low() -> None:

@@ -90,6 +90,9 @@ class UdpLink(asyncio.DatagramProtocol):
         if self._transport is None:
             return
         data = msg.pack(self._mav)
+        # pack() stamps the link's sequence number but only send() would count it on: a
+        # real autopilot's numbers run on per message (a receiver counts its losses by them)
+        self._mav.seq = (self._mav.seq + 1) % 256
         for addr in self.peers():
             self._emit(data, addr)
 

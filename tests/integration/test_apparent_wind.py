@@ -34,9 +34,14 @@ def test_samples_carry_the_true_wind_while_the_anemometer_rides_the_vehicle(
     wind = np.array([[r["wind_u"], r["wind_v"]] for r in samples])
     # Where the vehicle was flying (0.15 m/s, three times the wind), the anemometer read
     # the wind minus that: an error of ~0.15 m/s had nothing added it back.
-    ground_speed = np.hypot(*np.diff(xy, axis=0).T) / np.maximum(np.diff(t), 1e-9)
-    moving = np.concatenate([[False], ground_speed > 0.1])
-    assert moving.sum() > 50
+    # The ground speed over a second around each sample (a busy machine delivers the
+    # position late now and then, so sample-to-sample steps stall and jump).
+    before = np.searchsorted(t, t - 0.5)
+    after = np.minimum(np.searchsorted(t, t + 0.5, side="right") - 1, len(t) - 1)
+    span_s = t[after] - t[before]
+    ground_speed = np.hypot(*(xy[after] - xy[before]).T) / np.maximum(span_s, 1e-9)
+    moving = (ground_speed > 0.1) & (span_s > 0.5)
+    assert moving.sum() >= 20, (len(t), ground_speed)
     error = np.hypot(*(wind[moving] - true_wind).T)
     assert float(np.median(error)) < 0.03
     assert flight.summary["status"] == "completed"

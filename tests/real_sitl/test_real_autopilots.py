@@ -9,6 +9,7 @@ asserts, so a failing run still leaves its numbers.
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from pathlib import Path
@@ -39,7 +40,22 @@ def config_for(autopilot: RealAutopilot, path: Path, **extra: str) -> Path:
         # app's refusal says a user may, to see how the mission flies on it.
         additions["failsafe"] = {"position_accuracy_m": "0.35"}
     overrides.update(extra)
+    for section, key, value in extra_settings(os.environ.get("PLUME_SEEKER_REAL_SITL_SET", "")):
+        additions.setdefault(section, {})[key] = value
     return write_config(path, overrides, additions)
+
+
+def extra_settings(spec: str) -> list[tuple[str, str, str]]:
+    """``"vehicle.autopilot_speed_fraction=0.8;failsafe.x=1"`` as (section, key, value): a
+    probe's settings on top of the shipped config (PLUME_SEEKER_REAL_SITL_SET)."""
+    out = []
+    for item in filter(None, (part.strip() for part in spec.split(";"))):
+        name, _, value = item.partition("=")
+        section, _, key = name.strip().rpartition(".")
+        if not (section and key and value.strip()):
+            raise ValueError(f"PLUME_SEEKER_REAL_SITL_SET: {item!r} is not section.key=value")
+        out.append((section, key, value.strip()))
+    return out
 
 
 def fly(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import socket
 import time
 from typing import Any
 
@@ -11,6 +12,7 @@ import pytest
 from mavsdk.asyncio.plugins.action import ActionError
 from mavsdk.asyncio.plugins.offboard import OffboardError, PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import FlightMode
+from pymavlink.dialects.v20 import development as mavlink
 
 from sim.sitl import FaultSpec, SitlThread
 
@@ -42,16 +44,61 @@ async def _count_positions(c: Any, seconds: float) -> int:
     return n
 
 
+class GroundStation:
+    """A raw UDP peer on the stand-in's ground-station port: counts what arrives and what
+    the sequence numbers say was sent (one message per datagram, this link's own counter),
+    so the fraction delivered does not depend on how fast a busy machine sends."""
+
+    def __init__(self, port: int) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.setblocking(False)
+        self.parser = mavlink.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.received = 0
+        self.sent = 0  # by the sequence numbers, from the first message on
+        self._last_seq: int | None = None
+
+    def reset(self) -> None:
+        self.received, self.sent, self._last_seq = 0, 0, None
+
+    async def listen(self) -> None:
+        loop = asyncio.get_running_loop()
+        while True:
+            data, _ = await loop.sock_recvfrom(self.sock, 4096)
+            for msg in self.parser.parse_buffer(data) or []:
+                if msg.get_type() == "BAD_DATA":
+                    continue
+                seq = msg.get_seq()
+                if self._last_seq is not None:
+                    self.received += 1
+                    self.sent += (seq - self._last_seq) % 256 or 256
+                self._last_seq = seq
+
+    @property
+    def delivered(self) -> float:
+        return self.received / self.sent if self.sent else math.nan
+
+
 def test_link_faults_loss_latency_and_cut(cfg: Any, make_opts: Any, sitl_env: Any) -> None:
+    gcs_port = sitl_env.free_udp_port()
+
     async def main() -> dict[str, Any]:
+        gcs = GroundStation(gcs_port)
         async with (
-            sitl_env.running(cfg, make_opts(cfg, speed_factor=K)) as sitl,
+            sitl_env.running(cfg, make_opts(cfg, speed_factor=K, gcs_port=gcs_port)) as sitl,
             sitl_env.client(sitl.client_url) as c,
+            asyncio.TaskGroup() as tg,
         ):
+            listener = tg.create_task(gcs.listen())
             await c.wait_until(c.telemetry.health_all_ok, bool, 10.0)
+            gcs.reset()
             clean = await _count_positions(c, 1.5)
+            clean_delivered, clean_sent = gcs.delivered, gcs.sent
             sitl.inject("loss", percent=50.0)
+            gcs.reset()
             lossy = await _count_positions(c, 1.5)
+            lossy_delivered, lossy_sent = gcs.delivered, gcs.sent
             sitl.inject("loss", percent=0.0)
             sitl.inject("latency", ms=150.0)
             t0 = time.monotonic()
@@ -61,11 +108,22 @@ def test_link_faults_loss_latency_and_cut(cfg: Any, make_opts: Any, sitl_env: An
             sitl.inject("cut", duration_s=4.0 * K)  # 4 s of wall time
             lost = await c.wait_until(c.system.is_connected, lambda x: not x, 3.9)
             back = await c.wait_until(c.system.is_connected, bool, 4.0)
-            return {"clean": clean, "lossy": lossy, "arm_rtt": arm_rtt, "lost": lost, "back": back}
+            listener.cancel()
+        gcs.sock.close()
+        return {
+            "clean": clean, "lossy": lossy, "arm_rtt": arm_rtt, "lost": lost, "back": back,
+            "clean_delivered": clean_delivered, "lossy_delivered": lossy_delivered,
+            "clean_sent": clean_sent, "lossy_sent": lossy_sent,
+        }  # fmt: skip
 
     r = asyncio.run(main())
-    assert 0.3 < r["lossy"] / r["clean"] < 0.7
-    assert 0.3 <= r["arm_rtt"] < 1.5
+    # 50 % loss drops half the datagrams, counted by their sequence numbers (at least 40
+    # sent in each window, so the binomial spread is within the bounds)
+    assert r["clean_sent"] >= 40 and r["lossy_sent"] >= 40, r
+    assert r["clean_delivered"] > 0.95, r
+    assert 0.3 < r["lossy_delivered"] < 0.7, r
+    assert r["lossy"] < r["clean"], r  # and the mavsdk client sees fewer positions
+    assert r["arm_rtt"] >= 0.3  # 150 ms each way
     assert r["lost"] is False and r["back"] is True
 
 

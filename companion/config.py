@@ -102,13 +102,6 @@ class VehicleConfig(_Model):
         description="set the autopilot's own horizontal speed limit (PX4 MPC_XY_VEL_MAX,"
         " ArduCopter WPNAV_SPEED) to max_speed_mps for the mission, restored after",
     )
-    autopilot_speed_fraction: float | None = Field(
-        None,
-        gt=0.0,
-        le=1.0,
-        description="the autopilot's own limit is this fraction of max_speed_mps (its loop"
-        " overshoots its limit); None: the autopilot's measured value (vehicle/autopilots.py)",
-    )
     velocity_feed_forward: bool = Field(
         False,
         description="send the carrot's velocity with each position setpoint, so the autopilot"

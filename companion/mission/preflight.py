@@ -32,7 +32,7 @@ from companion.config import ArenaConfig, Config
 from companion.errors import VehicleError
 from companion.frames import origin_placing_start_at
 from companion.mission.phases import EndAction, Ending, EndMission, Status
-from companion.vehicle.autopilots import offboard_takeoff_supported, speed_limit_fraction
+from companion.vehicle.autopilots import offboard_takeoff_supported
 from companion.vehicle.base import Vehicle
 from companion.vehicle.state import PX4
 
@@ -144,11 +144,7 @@ class Preflight:
         )
 
     async def _limit_speed(self) -> None:
-        v = self.cfg.vehicle
-        fraction = v.autopilot_speed_fraction
-        if fraction is None:
-            fraction = speed_limit_fraction(self.vehicle.state.autopilot)
-        speed = v.max_speed_mps * fraction
+        speed = self.cfg.vehicle.max_speed_mps
         try:
             done = await self.vehicle.limit_speed(speed)
         except VehicleError as exc:

@@ -91,15 +91,6 @@ SPEED_PARAMS: dict[str, tuple[SpeedParam, ...]] = {
 }
 
 
-#: the autopilot's own horizontal limit as a fraction of the mission's speed, where its
-#: velocity loop was measured running past its limit (real SITL, docs/benchmarks/real-sitl.md)
-SPEED_LIMIT_FRACTION: dict[str, float] = {PX4: 1.0}
-
-
-def speed_limit_fraction(autopilot: str) -> float:
-    return SPEED_LIMIT_FRACTION.get(autopilot, 1.0)
-
-
 def offboard_takeoff_supported(autopilot: str) -> bool:
     """An offboard climb from the ground: PX4 flies it, ArduCopter never lifts off."""
     return autopilot != ARDUPILOT

@@ -19,8 +19,6 @@ from companion.config import Config
 from companion.mission import preflight
 from companion.mission.phases import Phase
 from companion.mission.runner import MissionRunner
-from companion.vehicle.autopilots import speed_limit_fraction
-from companion.vehicle.state import PX4
 from sim.sitl import SitlThread
 from tests.integration.sitl_flight import (
     Flight,
@@ -228,15 +226,13 @@ def test_a_boot_height_bias_does_not_change_the_flight_height(
     assert landed(flight)
 
 
-@pytest.mark.parametrize("fraction", [None, 0.6])
 def test_the_autopilot_speed_limit_holds_for_the_mission_and_is_restored(
-    qball: Config, tmp_path: Path, fraction: float | None
+    qball: Config, tmp_path: Path
 ) -> None:
     truth = Truth("MPC_XY_VEL_MAX")
     after: list[float] = []
-    cfg = short(qball, 4).with_overrides(vehicle={"autopilot_speed_fraction": fraction})
     (flight,) = fly_in_a_row(
-        cfg,
+        short(qball, 4),
         tmp_path,
         1,
         during=truth,
@@ -244,10 +240,7 @@ def test_the_autopilot_speed_limit_holds_for_the_mission_and_is_restored(
         on_stand_in=lambda sitl: after.append(stand_in_param(sitl, "MPC_XY_VEL_MAX")),
     )
     assert flight.summary["status"] == "completed", flight.summary["stop_reason"]
-    if fraction is None:  # the autopilot's measured value
-        fraction = speed_limit_fraction(PX4)
-    limit_mps = qball.vehicle.max_speed_mps * fraction
-    assert {round(v["MPC_XY_VEL_MAX"], 4) for v in truth.param_values} == {round(limit_mps, 4)}
+    assert {round(v["MPC_XY_VEL_MAX"], 4) for v in truth.param_values} == {0.15}
     assert after == [12.0]
     speeds = truth.speeds_mps()
     assert len(speeds) > 20

@@ -41,7 +41,10 @@ def config_for(autopilot: RealAutopilot, path: Path, **extra: str) -> Path:
         additions["failsafe"] = {"position_accuracy_m": "0.35"}
     overrides.update(extra)
     for section, key, value in extra_settings(os.environ.get("PLUME_SEEKER_REAL_SITL_SET", "")):
-        additions.setdefault(section, {})[key] = value
+        if re.search(rf"(?m)^{re.escape(key)} = ", QBALL):
+            overrides[key] = value  # a key the shipped config sets (each is there once)
+        else:
+            additions.setdefault(section, {})[key] = value
     return write_config(path, overrides, additions)
 
 

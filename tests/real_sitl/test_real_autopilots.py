@@ -49,8 +49,8 @@ def config_for(autopilot: RealAutopilot, path: Path, **extra: str) -> Path:
 
 
 def extra_settings(spec: str) -> list[tuple[str, str, str]]:
-    """``"vehicle.autopilot_speed_fraction=0.8;failsafe.x=1"`` as (section, key, value): a
-    probe's settings on top of the shipped config (PLUME_SEEKER_REAL_SITL_SET)."""
+    """``"vehicle.max_speed_mps=0.12;failsafe.position_accuracy_m=0.2"`` as (section, key,
+    value): a probe's settings on top of the shipped config (PLUME_SEEKER_REAL_SITL_SET)."""
     out = []
     for item in filter(None, (part.strip() for part in spec.split(";"))):
         name, _, value = item.partition("=")

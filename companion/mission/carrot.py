@@ -103,3 +103,21 @@ def carrot_step(
     if math.hypot(vx, vy) * dt_s >= dist - 1e-12:
         return waypoint_xy, (0.0, 0.0)
     return (x + vx * dt_s, y + vy * dt_s), (vx, vy)
+
+
+def governed_pace(max_speed_mps: float, vehicle_speed_mps: float, gain: float) -> float:
+    """The carrot's pace when the vehicle runs faster than ``max_speed_mps``.
+
+    An autopilot whose velocity loop overshoots (PX4 SIH ran at 0.20-0.27 m/s behind a
+    0.15 m/s carrot, docs/benchmarks/real-sitl.md) is slowed by a slower carrot:
+
+        v_c = max(0, v − g · (‖v_vehicle‖ − v))   when ‖v_vehicle‖ > v,  else v
+
+    ``gain`` g = 0 turns it off; an unknown vehicle speed (NaN) leaves the pace at v.
+    """
+    if gain < 0.0:
+        raise ValueError(f"gain must be >= 0, got {gain}")
+    excess = vehicle_speed_mps - max_speed_mps
+    if not math.isfinite(excess) or excess <= 0.0:
+        return max_speed_mps
+    return max(0.0, max_speed_mps - gain * excess)

@@ -35,7 +35,7 @@ from companion.config import Config
 from companion.errors import SensorError, VehicleError
 from companion.flight_log import FlightLogWriter
 from companion.frames import ned_vector_to_arena
-from companion.mission.carrot import carrot_step
+from companion.mission.carrot import carrot_step, governed_pace
 from companion.mission.clock import MissionClock
 from companion.mission.commanding import StopRequests, with_retries
 from companion.mission.control import Control
@@ -463,9 +463,13 @@ class MissionRunner:
                 continue  # the carrot stays put: the vehicle holds
             if self.sampler is not None:
                 self.sampler.maybe_sample(now, self.state.x_m, self.state.y_m, self._velocity())
+            pace_mps = vc.max_speed_mps
+            if vc.speed_governor_gain > 0.0:
+                speed_mps = math.hypot(*self._velocity())
+                pace_mps = governed_pace(vc.max_speed_mps, speed_mps, vc.speed_governor_gain)
             carrot, c.carrot_velocity_mps = carrot_step(
                 c.carrot, c.carrot_velocity_mps, (wp.x_m, wp.y_m),
-                vc.max_speed_mps, vc.max_accel_mps2, dt_s,
+                max(pace_mps, 1e-6), vc.max_accel_mps2, dt_s,
             )  # fmt: skip
             if carrot != c.carrot or self.vehicle.last_setpoint is None:
                 c.carrot = carrot

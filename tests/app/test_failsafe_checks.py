@@ -8,7 +8,7 @@ import math
 import pytest
 
 from companion.config import ArenaConfig
-from companion.mission.carrot import carrot_step, carrot_velocity, step_towards
+from companion.mission.carrot import carrot_step, carrot_velocity, governed_pace, step_towards
 from companion.mission.failsafes import Edge, FailsafeFence, HeightFence, Watch, below_reserve
 from companion.mission.sampling import Track
 
@@ -147,6 +147,16 @@ def test_an_abandoned_leg_turns_the_carrot_without_a_jump_in_its_velocity() -> N
     assert max(math.hypot(*v) for v in velocities) <= 0.15 + 1e-12
     xs = [p[0] for p, _ in track]
     assert max(xs) < 0.45 + 0.15**2 / (2 * 0.2) + 0.01  # it ran on a little past the turn
+
+
+def test_the_governor_slows_the_carrot_only_while_the_vehicle_runs_too_fast() -> None:
+    assert governed_pace(0.15, 0.10, 2.0) == 0.15
+    assert governed_pace(0.15, math.nan, 2.0) == 0.15
+    assert governed_pace(0.15, 0.20, 2.0) == pytest.approx(0.05)
+    assert governed_pace(0.15, 0.30, 2.0) == 0.0
+    assert governed_pace(0.15, 0.30, 0.0) == 0.15
+    with pytest.raises(ValueError):
+        governed_pace(0.15, 0.2, -1.0)
 
 
 def test_a_reading_is_placed_where_the_vehicle_was_when_it_was_taken() -> None:

@@ -102,20 +102,6 @@ class VehicleConfig(_Model):
         description="set the autopilot's own horizontal speed limit (PX4 MPC_XY_VEL_MAX,"
         " ArduCopter WPNAV_SPEED) to max_speed_mps for the mission, restored after",
     )
-    max_accel_mps2: float = Field(
-        0.0,
-        ge=0.0,
-        le=20.0,
-        description="the carrot's acceleration limit, along and across the leg (0: none, the"
-        " carrot sets off and stops at max_speed_mps at once)",
-    )
-    speed_governor_gain: float = Field(
-        0.0,
-        ge=0.0,
-        le=100.0,
-        description="slow the carrot by this many m/s per m/s that the vehicle's measured"
-        " speed runs over max_speed_mps (0: off)",
-    )
     velocity_feed_forward: bool = Field(
         False,
         description="send the carrot's velocity with each position setpoint, so the autopilot"

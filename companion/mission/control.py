@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 @dataclass
 class Control:
     carrot: tuple[float, float]  # the setpoint's arena position (m)
-    carrot_velocity_mps: tuple[float, float] = (0.0, 0.0)  # its own velocity (arena)
     airborne: bool = False  # from the arm command on: an ending lands
     offboard_engaged: bool = False  # we started OFFBOARD and nobody took it from us
     mode_confirmed: bool = False  # the heartbeat has shown OFFBOARD since then

@@ -35,7 +35,7 @@ from companion.config import Config
 from companion.errors import SensorError, VehicleError
 from companion.flight_log import FlightLogWriter
 from companion.frames import ned_vector_to_arena
-from companion.mission.carrot import carrot_step, governed_pace
+from companion.mission.carrot import carrot_velocity, step_towards
 from companion.mission.clock import MissionClock
 from companion.mission.commanding import StopRequests, with_retries
 from companion.mission.control import Control
@@ -425,7 +425,6 @@ class MissionRunner:
         async def attempt() -> None:
             x, y = self.supervisor.fence.clamp(*self._here())
             self.control.carrot = (x, y)
-            self.control.carrot_velocity_mps = (0.0, 0.0)
             await self.vehicle.start_offboard(x, y, height_m)
 
         await self._with_retries(
@@ -457,23 +456,19 @@ class MissionRunner:
             dt_s, last_t = min(max(0.0, now - last_t), 4.0 * self._tick_s), now
             leg.tick(now, bool(c.paused))
             if c.paused:
-                c.carrot_velocity_mps = (0.0, 0.0)  # it sets off from rest again
                 if self.vehicle.last_velocity_xy != (0.0, 0.0):  # a hold needs no push on
                     await self.vehicle.set_setpoint(*c.carrot, self._height_m)
                 continue  # the carrot stays put: the vehicle holds
             if self.sampler is not None:
                 self.sampler.maybe_sample(now, self.state.x_m, self.state.y_m, self._velocity())
-            pace_mps = vc.max_speed_mps
-            if vc.speed_governor_gain > 0.0:
-                speed_mps = math.hypot(*self._velocity())
-                pace_mps = governed_pace(vc.max_speed_mps, speed_mps, vc.speed_governor_gain)
-            carrot, c.carrot_velocity_mps = carrot_step(
-                c.carrot, c.carrot_velocity_mps, (wp.x_m, wp.y_m),
-                max(pace_mps, 1e-6), vc.max_accel_mps2, dt_s,
-            )  # fmt: skip
+            carrot = step_towards(c.carrot, (wp.x_m, wp.y_m), vc.max_speed_mps * dt_s)
             if carrot != c.carrot or self.vehicle.last_setpoint is None:
                 c.carrot = carrot
-                velocity = c.carrot_velocity_mps if vc.velocity_feed_forward else (0.0, 0.0)
+                velocity = (
+                    carrot_velocity(carrot, (wp.x_m, wp.y_m), vc.max_speed_mps)
+                    if vc.velocity_feed_forward
+                    else (0.0, 0.0)
+                )
                 await self.vehicle.set_setpoint(carrot[0], carrot[1], self._height_m, velocity)
             x, y = self._here()
             next_wp: Waypoint | bool | None = False

@@ -201,7 +201,6 @@ class FailsafeSupervisor:
                 target_y=y,
             )
             c.carrot = (x, y)
-            c.carrot_velocity_mps = (0.0, 0.0)
             if c.offboard_engaged:
                 await self.vehicle.set_setpoint(x, y, self.cfg.arena.altitude_m)
         elif edge is Edge.CLEARED:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import pytest
 
 from companion.config import ArenaConfig
-from companion.mission.carrot import carrot_step, carrot_velocity, governed_pace, step_towards
+from companion.mission.carrot import carrot_velocity, step_towards
 from companion.mission.failsafes import Edge, FailsafeFence, HeightFence, Watch, below_reserve
 from companion.mission.sampling import Track
 
@@ -101,62 +100,6 @@ def test_the_carrots_feed_forward_is_its_pace_towards_the_waypoint_and_zero_on_i
     assert carrot_velocity((1.0, 2.0), (1.0, 2.0), 0.15) == (0.0, 0.0)
     vx, vy = carrot_velocity((2.0, 2.0), (1.0, 1.9), 0.15)
     assert math.hypot(vx, vy) == pytest.approx(0.15) and vx < 0.0 and vy < 0.0
-
-
-def _fly_carrot(
-    waypoints: list[tuple[float, float]], accel: float, *, switch_after: list[int] | None = None
-) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """The carrot's (position, velocity) per 0.1 s tick over the waypoints, each flown to
-    the end, or for ``switch_after[i]`` ticks only (a leg abandoned mid-way)."""
-    p, v, track = (0.0, 0.0), (0.0, 0.0), []
-    for i, wp in enumerate(waypoints):
-        ticks = switch_after[i] if switch_after else 400
-        for _ in range(ticks):
-            p, v = carrot_step(p, v, wp, 0.15, accel, 0.1)
-            track.append((p, v))
-            if p == wp:
-                break
-    return track
-
-
-def test_without_an_acceleration_limit_the_carrot_steps_at_its_pace() -> None:
-    p, v = carrot_step((0.0, 0.0), (0.0, 0.0), (3.0, 4.0), 0.15, 0.0, 0.1)
-    assert p == pytest.approx(step_towards((0.0, 0.0), (3.0, 4.0), 0.015))
-    assert v == pytest.approx(carrot_velocity(p, (3.0, 4.0), 0.15))
-
-
-def test_the_acceleration_limited_carrot_ramps_up_cruises_and_stops_on_the_waypoint() -> None:
-    track = _fly_carrot([(0.6, 0.0)], 0.2)
-    speeds = [math.hypot(*v) for _, v in track]
-    assert track[-1] == ((0.6, 0.0), (0.0, 0.0))
-    assert speeds[:5] == pytest.approx([0.02, 0.04, 0.06, 0.08, 0.10])
-    assert max(speeds) == pytest.approx(0.15) and speeds.count(max(speeds)) > 10
-    steps = [b - a for a, b in itertools.pairwise([0.0, *speeds])]
-    assert max(abs(s) for s in steps[:-1]) <= 0.02 + 1e-9  # a Δt, both ways, till it lands
-    assert speeds[-2] <= 0.04 + 1e-9  # it lands on the waypoint at under 2 a Δt
-    # A 0.6 m leg: 0.75 s up, 0.75 s down, 0.45 m at 0.15 m/s: about 4.5 s
-    assert len(track) == pytest.approx(45, abs=3)
-
-
-def test_an_abandoned_leg_turns_the_carrot_without_a_jump_in_its_velocity() -> None:
-    track = _fly_carrot([(1.0, 0.0), (0.1, 0.5)], 0.2, switch_after=[30, 400])
-    assert track[-1] == ((0.1, 0.5), (0.0, 0.0))
-    velocities = [(0.0, 0.0)] + [v for _, v in track]
-    jumps = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(velocities)]
-    assert max(jumps[:-1]) <= 0.02 + 1e-9 and jumps[-1] <= 0.04 + 1e-9
-    assert max(math.hypot(*v) for v in velocities) <= 0.15 + 1e-12
-    xs = [p[0] for p, _ in track]
-    assert max(xs) < 0.45 + 0.15**2 / (2 * 0.2) + 0.01  # it ran on a little past the turn
-
-
-def test_the_governor_slows_the_carrot_only_while_the_vehicle_runs_too_fast() -> None:
-    assert governed_pace(0.15, 0.10, 2.0) == 0.15
-    assert governed_pace(0.15, math.nan, 2.0) == 0.15
-    assert governed_pace(0.15, 0.20, 2.0) == pytest.approx(0.05)
-    assert governed_pace(0.15, 0.30, 2.0) == 0.0
-    assert governed_pace(0.15, 0.30, 0.0) == 0.15
-    with pytest.raises(ValueError):
-        governed_pace(0.15, 0.2, -1.0)
 
 
 def test_a_reading_is_placed_where_the_vehicle_was_when_it_was_taken() -> None:

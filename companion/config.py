@@ -327,10 +327,23 @@ class PlannerConfig(_Model):
     reacquire_back_m: float = Field(
         0.3, ge=0.0, description="surge-lmls: lost: climb again from this far downwind"
     )
-    surge_estimate: Literal["readings", "plume-end"] = Field(
+    surge_estimate: Literal["readings", "plume-end", "wind-lines"] = Field(
         "plume-end",
-        description="surge-lmls: the best readings' centroid, or moved to the plume's end",
+        description="surge-lmls: the best readings' centroid, or moved to the plume's end, or"
+        " that pulled onto the strong readings' recent-wind lines in a patchy plume",
     )
+    lines_window_s: float = Field(
+        3.0, gt=0.0, le=60.0,
+        description="wind-lines: a strong reading's line runs along the wind's mean over this",
+    )  # fmt: skip
+    lines_fraction: float = Field(
+        0.7, gt=0.0, le=1.0,
+        description="wind-lines: readings >= this x the highest so far draw a line",
+    )  # fmt: skip
+    lines_prior: float = Field(
+        0.1, gt=0.0,
+        description="wind-lines: the plume-end estimate's weight against the lines (1 each)",
+    )  # fmt: skip
     reacquire_max: int = Field(
         1, ge=0, le=20, description="surge-lmls: after this many losses the plume was a ghost"
     )

@@ -48,9 +48,11 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from companion.config import PlannerConfig
+from companion.estimator import SourceEstimate
+from companion.estimator.wind_lines import WindLines
 from companion.planner.approach import UpwindZigzag
 from companion.planner.geofence import Geofence, Vec, rotate, unit
-from companion.planner.variants import ScaleFree, ends_agree
+from companion.planner.variants import ScaleFree, ends_agree, scale_free_estimate
 from companion.samples import Sample
 
 if TYPE_CHECKING:
@@ -137,6 +139,12 @@ class SurgeLmls(ScaleFree):
         self._prev_reading, self._prev_detection = 0.0, False
         self._refine_hits = 0  # detections since the passes began
         self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
+        self._median_jump = (0, 0.0)  # (len(_jumps), their median) when last asked
+        self._lines = (
+            WindLines(pc.lines_window_s, pc.lines_fraction)
+            if pc.surge_estimate == "wind-lines"
+            else None
+        )
 
     # ------------------------------------------------------------------ input
     def observe(self, sample: Sample, detection: bool) -> bool:
@@ -147,6 +155,11 @@ class SurgeLmls(ScaleFree):
         of the plume on its far side, so the crossing's centre is known).
         """
         self.learn(sample)
+        if self._lines is not None:
+            self._lines.add(
+                sample.t_s, sample.x_m, sample.y_m, sample.reading,
+                sample.wind_u_mps, sample.wind_v_mps,
+            )  # fmt: skip
         if detection and self._prev_detection:  # two plume samples in a row: how alike?
             a, b = sample.reading, self._prev_reading
             self._jumps.append(abs(a - b) / max(a, b))
@@ -280,7 +293,18 @@ class SurgeLmls(ScaleFree):
     @property
     def intermittency(self) -> float:
         """The median relative jump between two plume samples in a row (0: none yet)."""
-        return float(np.median(self._jumps)) if self._jumps else 0.0
+        n = len(self._jumps)
+        if n != self._median_jump[0]:
+            self._median_jump = (n, float(np.median(self._jumps)))
+        return self._median_jump[1]
+
+    def estimate(self, seeker: Seeker) -> SourceEstimate:
+        """:func:`scale_free_estimate`; with ``surge_estimate = "wind-lines"`` pulled onto
+        the strong readings' wind lines once the plume is patchy (``end_probe_jump``): in
+        a smooth plume the best readings lie on the source's axis already."""
+        patchy = self.intermittency > self._pc.end_probe_jump
+        lines = self._lines if patchy else None
+        return scale_free_estimate(seeker, self.scale, self._strong, self._pc, lines)
 
     def _start_probe(self, seeker: Seeker, p: Vec, end: Vec) -> Vec | None:
         """The plume ends at ``end``: the first leg of the zigzag up the axis from

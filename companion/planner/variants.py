@@ -37,6 +37,7 @@ import numpy as np
 from companion.config import PlannerConfig
 from companion.estimator import SourceEstimate, estimate_source
 from companion.estimator.reading_scale import ReadingScale
+from companion.estimator.wind_lines import WindLines
 from companion.planner.annealing import temperature
 from companion.planner.approach import UpwindZigzag
 from companion.planner.directions import (
@@ -179,21 +180,29 @@ def ends_agree(ends: list[Vec], count: int, agree_m: float) -> bool:
 
 
 def scale_free_estimate(
-    seeker: Seeker, scale: ReadingScale, strong: StrongReadings | None, pc: PlannerConfig
+    seeker: Seeker,
+    scale: ReadingScale,
+    strong: StrongReadings | None,
+    pc: PlannerConfig,
+    lines: WindLines | None = None,
 ) -> SourceEstimate:
     """The scale-free planners' source estimate: the three best readings' centroid once a
     reading passed the learned detection level (``ReadingScale``), else the map; with
-    ``surge_estimate = "plume-end"`` that centroid moved upwind to the plume's upwind end
-    (``plume_end.pass_centre``), where an intermittent plume's source is."""
+    ``surge_estimate = "plume-end"`` (or ``"wind-lines"``) that centroid moved upwind to
+    the plume's upwind end (``plume_end.pass_centre``), where an intermittent plume's
+    source is; given ``lines``, that point pulled onto the strong readings' recent-wind
+    lines (``wind_lines.py``)."""
     level = scale.level
     est = estimate_source(
         seeker.tracker, seeker.lmap,
         significant=math.inf if level is None else level, surveying=False,
     )  # fmt: skip
-    if est.method != "readings" or pc.surge_estimate != "plume-end" or strong is None:
+    if est.method != "readings" or pc.surge_estimate == "readings" or strong is None:
         return est
     b = np.array([est.x_m, est.y_m])
     c = pass_centre(b, seeker.upwind(), strong.positions(), pc.refine_end_across_m)
+    if lines is not None and len(lines) > 0:
+        c = lines.nearest_point(c, pc.lines_prior)
     return SourceEstimate(x_m=float(c[0]), y_m=float(c[1]), method="readings")
 
 

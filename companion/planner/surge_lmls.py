@@ -37,7 +37,9 @@ sensor's floor and noise learned in flight), so the planner makes the same decis
 for any linear scale of the sensor. A detection in search, cast or reacquire abandons
 the current waypoint (``observe`` returns True), so a long sweep leg does not fly on
 past the plume. The LMLS maps take these detections as the paper's do; the estimate is
-the paper's (the three best readings' centroid, once a detection was made).
+the paper's (the three best readings' centroid, once a detection was made), moved to the
+plume's upwind end (``surge_estimate = "plume-end"``) and, in a patchy plume, pulled onto
+the strong readings' recent-wind lines (``"wind-lines"``, ``wind_lines.py``).
 """
 
 from __future__ import annotations

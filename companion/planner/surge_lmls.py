@@ -18,9 +18,11 @@ reacquire  ``cast_max`` casts without one: the UAV flies back ``reacquire_back_m
          downwind of the last plume end and climbs again; after ``reacquire_max`` such
          losses it takes the plume for a ghost (a passing puff) and searches on.
 probe    ``end_count`` surges in a row that ended within ``end_agree_m`` of each other
-         (``swing_end_count`` in a swinging wind, whose meanders fake plume ends): the
-         plume ends there. In a patchy plume (:attr:`SurgeLmls.intermittency`, the
-         median relative jump between consecutive plume samples, above
+         (``swing_end_count`` in a swinging wind, whose meanders fake plume ends; with
+         ``end_agreement = "mission"`` the newest end and any earlier ones of the
+         mission, kept through returns to the search): the plume ends there. In a
+         patchy plume (:attr:`SurgeLmls.intermittency`, the median relative jump
+         between consecutive plume samples, above
          ``end_probe_jump``) the near field is a thin meandering thread that the passes
          below cross too rarely, and the estimate settled 5–20 cm downwind of the source
          (docs/benchmarks/seeker-wild.md). So the UAV first zigzags up the axis
@@ -54,7 +56,12 @@ from companion.estimator import SourceEstimate
 from companion.estimator.wind_lines import WindLines
 from companion.planner.approach import UpwindZigzag
 from companion.planner.geofence import Geofence, Vec, rotate, unit
-from companion.planner.variants import ScaleFree, ends_agree, scale_free_estimate
+from companion.planner.variants import (
+    ScaleFree,
+    ends_agree,
+    ends_near_newest,
+    scale_free_estimate,
+)
 from companion.samples import Sample
 
 if TYPE_CHECKING:
@@ -200,9 +207,9 @@ class SurgeLmls(ScaleFree):
         if self.mode == "surge":  # the surge met nothing: the plume ends near its start
             end = self._surge_from if self._surge_from is not None else p
             self._ends.append(end.copy())
-            if self._ends_agree(seeker):
-                ends = self._ends[-self._agreeing_count(seeker) :]
-                return self._start_probe(seeker, p, np.mean(ends, axis=0))
+            agreeing = self._agreeing_ends(seeker)
+            if agreeing:
+                return self._start_probe(seeker, p, np.mean(agreeing, axis=0))
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
         if self.mode == "reacquire":  # back downwind, nothing there yet: cast here
             self.mode, self._cast_i, self._cast_centre = "cast", 0, p.copy()
@@ -222,10 +229,15 @@ class SurgeLmls(ScaleFree):
         w = np.maximum(w, 1e-12)
         return np.asarray(w @ xy / w.sum(), dtype=np.float64)
 
-    def _ends_agree(self, seeker: Seeker) -> bool:
-        """The last ``end_count`` plume ends lie within ``end_agree_m`` of the newest;
-        in a swinging wind (steadiness <= ``swing_steadiness``), ``swing_end_count``."""
-        return ends_agree(self._ends, self._agreeing_count(seeker), self._pc.end_agree_m)
+    def _agreeing_ends(self, seeker: Seeker) -> list[Vec]:
+        """The plume ends that agree, or none: ``end_count`` of them (``swing_end_count``
+        in a swinging wind, steadiness <= ``swing_steadiness``) within ``end_agree_m`` of
+        the newest; the last ones in a row (``end_agreement = "last"``) or any of the
+        mission's (``"mission"``)."""
+        count, agree_m = self._agreeing_count(seeker), self._pc.end_agree_m
+        if self._pc.end_agreement == "mission":
+            return ends_near_newest(self._ends, count, agree_m)
+        return self._ends[-count:] if ends_agree(self._ends, count, agree_m) else []
 
     def _gamma(self) -> float:
         return self._pc.gamma_m
@@ -261,8 +273,13 @@ class SurgeLmls(ScaleFree):
         return self._go(seeker, p, base - self._pc.reacquire_back_m * unit(seeker.upwind()))
 
     def _search_again(self, seeker: Seeker, p: Vec) -> Vec:
-        """The plume followed was not the source's: forget its ends, search on."""
-        self.mode, self._ends, self._lost_n = "search", [], 0
+        """The plume followed was lost or came from outside: search on. Its ends are
+        forgotten, but with ``end_agreement = "mission"`` they are kept for the next
+        plume's ends to agree with (a plume lost in a swinging wind is often the source's;
+        ends that the passes found to be a ghost's are dropped in :meth:`_refine`)."""
+        self.mode, self._lost_n = "search", 0
+        if self._pc.end_agreement == "last":
+            self._ends = []
         return self._search(seeker, p)
 
     def _search(self, seeker: Seeker, p: Vec) -> Vec:
@@ -342,5 +359,6 @@ class SurgeLmls(ScaleFree):
         passing puffs): back to the search."""
         point = self.refine(seeker, p)
         if point is None and self._refine_hits < self._pc.refine_confirm_hits:
+            self._ends = []  # a ghost's: forgotten whatever ``end_agreement`` keeps
             return self._search_again(seeker, p)
         return point

@@ -179,6 +179,16 @@ def ends_agree(ends: list[Vec], count: int, agree_m: float) -> bool:
     return all(float(np.hypot(*(e - last[-1]))) <= agree_m for e in last)
 
 
+def ends_near_newest(ends: list[Vec], count: int, agree_m: float) -> list[Vec]:
+    """The newest plume end and every earlier one within ``agree_m`` of it, if they are
+    at least ``count``; else none. Unlike :func:`ends_agree`, ends that are not in a row
+    count: a surge lost in a puff gap between two good ends does not reset the tally."""
+    if not ends:
+        return []
+    near = [e for e in ends if float(np.hypot(*(e - ends[-1]))) <= agree_m]
+    return near if len(near) >= count else []
+
+
 def scale_free_estimate(
     seeker: Seeker,
     scale: ReadingScale,

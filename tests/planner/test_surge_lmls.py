@@ -12,6 +12,7 @@ import pytest
 from companion.config import Config, load_config
 from companion.planner.geofence import Geofence
 from companion.planner.surge_lmls import crosswind_line, downwind_edges
+from companion.planner.variants import ends_agree, ends_near_newest
 from companion.samples import Sample
 from companion.seeker import Seeker, SeekerSettings
 from sim.batch import run_mission
@@ -214,3 +215,47 @@ def test_passes_that_never_meet_the_plume_found_a_ghost_and_the_search_goes_on()
     assert "search" not in off_modes[off_modes.index("refine") :]
     assert "search" in on_modes[on_modes.index("refine") :]  # the ghost let go
     assert on["error_m"] < 1.5 < off["error_m"], (on["error_m"], off["error_m"])
+
+
+def test_ends_near_the_newest_count_whether_or_not_they_came_in_a_row() -> None:
+    ends = [np.array(p) for p in ((1.0, 1.0), (0.2, 1.7), (1.1, 1.05), (1.05, 0.9))]
+    near = ends_near_newest(ends, 3, 0.25)
+    assert _xy(near) == [(1.0, 1.0), (1.1, 1.05), (1.05, 0.9)]  # (0.2, 1.7) is left out
+    assert not ends_agree(ends, 3, 0.25)  # the last three in a row do not agree
+    assert ends_near_newest(ends, 4, 0.25) == []
+    assert ends_near_newest(ends[:2], 2, 0.25) == []  # the newest has no partner yet
+    assert ends_near_newest([], 2, 0.25) == []
+
+
+def test_with_mission_agreement_ends_outlive_a_return_to_the_search() -> None:
+    """Filament world, random variant wind and direction, tuning seed 6001: a plume is let
+    go once (back to the search). With ``"last"`` its ends are forgotten; with
+    ``"mission"`` they are kept, the next plume's ends agree with them, and the probe
+    starts five waypoints sooner."""
+    cfg = QBALL.with_overrides(world={"model": "filament"})
+    scenario = make_scenario(cfg, "random", 6001, "variant", "random")
+    runs = {}
+    for rule in ("last", "mission"):
+        record: dict[str, Any] = {"modes": [], "ends_on_search": []}
+
+        def hook(seeker: Seeker, rec: dict[str, Any] = record) -> None:
+            variant: Any = seeker.variant
+            plan = variant.next_point
+
+            def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
+                before = variant.mode
+                point = plan(s, p, leg_mean)
+                if variant.mode == "search" and before != "search":
+                    rec["ends_on_search"].append(len(variant._ends))
+                rec["modes"].append(variant.mode)
+                return point  # type: ignore[no-any-return]
+
+            variant.next_point = next_point
+
+        run_mission(cfg.with_overrides(planner={"end_agreement": rule}), scenario,
+                    "surge-lmls", on_seeker=hook)  # fmt: skip
+        runs[rule] = record
+    last, mission = runs["last"], runs["mission"]
+    assert last["ends_on_search"] == [0]  # let go once, its ends forgotten ...
+    assert len(mission["ends_on_search"]) == 1 and mission["ends_on_search"][0] >= 1  # ... kept
+    assert mission["modes"].index("probe") + 5 <= last["modes"].index("probe")

@@ -259,3 +259,31 @@ def test_with_mission_agreement_ends_outlive_a_return_to_the_search() -> None:
     assert last["ends_on_search"] == [0]  # let go once, its ends forgotten ...
     assert len(mission["ends_on_search"]) == 1 and mission["ends_on_search"][0] >= 1  # ... kept
     assert mission["modes"].index("probe") + 5 <= last["modes"].index("probe")
+
+
+def test_ends_the_passes_found_a_ghosts_are_dropped_even_when_ends_are_kept() -> None:
+    """Field profile, tuning seed 912 (the ghost test above) with ``"mission"``: a return
+    to the search keeps the ends, but not those of the plume the passes found a ghost's."""
+    field = load_config("config/field.toml")
+    cfg = field.with_overrides(
+        world={"model": "builtin"}, planner={"refine_confirm_hits": 1, "end_agreement": "mission"}
+    )
+    scenario = make_scenario(cfg, "random", 912, "constant", "random")
+    after_refine: list[int] = []
+
+    def hook(seeker: Seeker) -> None:
+        variant: Any = seeker.variant
+        plan = variant.next_point
+
+        def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
+            before = variant.mode
+            point = plan(s, p, leg_mean)
+            if before == "refine" and variant.mode == "search":
+                after_refine.append(len(variant._ends))
+            return point  # type: ignore[no-any-return]
+
+        variant.next_point = next_point
+
+    summary = run_mission(cfg, scenario, "surge-lmls", on_seeker=hook)
+    assert after_refine and after_refine[0] == 0  # the ghost let go, its ends with it
+    assert summary["error_m"] < 1.5

@@ -359,10 +359,12 @@ class PlannerConfig(_Model):
     end_agree_m: float = Field(
         0.25, gt=0.0, description="surge-lmls: two plume ends this close: refine there"
     )
-    end_agreement: Literal["last", "mission"] = Field(
+    end_agreement: Literal["last", "mission", "unsteady"] = Field(
         "last",
         description="surge-lmls: 'last': the last end_count ends agree (a return to the search"
-        " forgets them); 'mission': the newest and end_count - 1 others of the whole mission",
+        " forgets them); 'mission': the newest and end_count - 1 others of the whole mission;"
+        " 'unsteady': 'mission' in a swinging wind (swing_steadiness) or a patchy plume"
+        " (end_probe_jump), 'last' otherwise",
     )
     sweep_min_cos: float = Field(
         0.2, ge=0.0, lt=1.0, description="surge-lmls: sweep the edges facing the wind this much"

@@ -19,10 +19,11 @@ reacquire  ``cast_max`` casts without one: the UAV flies back ``reacquire_back_m
          losses it takes the plume for a ghost (a passing puff) and searches on.
 probe    ``end_count`` surges in a row that ended within ``end_agree_m`` of each other
          (``swing_end_count`` in a swinging wind, whose meanders fake plume ends; with
-         ``end_agreement = "mission"`` the newest end and any earlier ones of the
-         mission, kept through returns to the search): the plume ends there. In a
-         patchy plume (:attr:`SurgeLmls.intermittency`, the median relative jump
-         between consecutive plume samples, above
+         ``end_agreement = "mission"``, or ``"unsteady"`` in a swinging wind or a patchy
+         plume, the newest end and any earlier ones of the mission, kept through returns
+         to the search):
+         the plume ends there. In a patchy plume (:attr:`SurgeLmls.intermittency`,
+         the median relative jump between consecutive plume samples, above
          ``end_probe_jump``) the near field is a thin meandering thread that the passes
          below cross too rarely, and the estimate settled 5–20 cm downwind of the source
          (docs/benchmarks/seeker-wild.md). So the UAV first zigzags up the axis
@@ -235,7 +236,7 @@ class SurgeLmls(ScaleFree):
         the newest; the last ones in a row (``end_agreement = "last"``) or any of the
         mission's (``"mission"``)."""
         count, agree_m = self._agreeing_count(seeker), self._pc.end_agree_m
-        if self._pc.end_agreement == "mission":
+        if self._keeps_ends(seeker):
             return ends_near_newest(self._ends, count, agree_m)
         return self._ends[-count:] if ends_agree(self._ends, count, agree_m) else []
 
@@ -278,9 +279,21 @@ class SurgeLmls(ScaleFree):
         plume's ends to agree with (a plume lost in a swinging wind is often the source's;
         ends that the passes found to be a ghost's are dropped in :meth:`_refine`)."""
         self.mode, self._lost_n = "search", 0
-        if self._pc.end_agreement == "last":
+        if not self._keeps_ends(seeker):
             self._ends = []
         return self._search(seeker, p)
+
+    def _keeps_ends(self, seeker: Seeker) -> bool:
+        """Whether the mission's ends all count (``end_agreement``): always with
+        ``"mission"``; with ``"unsteady"`` in a swinging wind or a patchy plume, whose
+        surges end in meanders and puff gaps. In a smooth plume and a steady wind two ends
+        agree, and one new end beside an end kept from a plume let go (often a
+        distractor's) stopped missions in the wrong place (seeker-wild.md, evaluation 5)."""
+        rule = self._pc.end_agreement
+        if rule != "unsteady":
+            return rule == "mission"
+        swinging = seeker.wind_steadiness <= self._pc.swing_steadiness
+        return swinging or self.intermittency > self._pc.end_probe_jump
 
     def _search(self, seeker: Seeker, p: Vec) -> Vec:
         pc = self._pc

@@ -287,3 +287,25 @@ def test_ends_the_passes_found_a_ghosts_are_dropped_even_when_ends_are_kept() ->
     summary = run_mission(cfg, scenario, "surge-lmls", on_seeker=hook)
     assert after_refine and after_refine[0] == 0  # the ghost let go, its ends with it
     assert summary["error_m"] < 1.5
+
+
+@pytest.mark.parametrize(
+    ("model", "wind", "seed", "like"),
+    [("builtin", "gusty", 6309, "last"), ("filament", "constant", 6001, "mission")],
+)
+def test_unsteady_agreement_keeps_the_ends_only_in_a_patchy_plume_or_a_swinging_wind(
+    model: str, wind: str, seed: int, like: str
+) -> None:
+    """Tuning seeds where the two rules fly different missions: a smooth plume in a gusty
+    wind flies ``"unsteady"`` as ``"last"``; a patchy plume flies it as ``"mission"``."""
+    cfg = QBALL.with_overrides(world={"model": model})
+    scenario = make_scenario(cfg, "random", seed, wind, "random")
+    runs = {
+        rule: run_mission(
+            cfg.with_overrides(planner={"end_agreement": rule}), scenario, "surge-lmls"
+        )
+        for rule in ("last", "mission", "unsteady")
+    }
+    assert runs["last"]["waypoints"] != runs["mission"]["waypoints"]  # the rules differ here
+    for key in ("waypoints", "time_s", "stop_reason"):
+        assert runs["unsteady"][key] == runs[like][key], key

@@ -21,9 +21,9 @@ probe    ``end_count`` surges in a row that ended within ``end_agree_m`` of each
          (``swing_end_count`` in a swinging wind, whose meanders fake plume ends; with
          ``end_agreement = "mission"``, or ``"unsteady"`` in a swinging wind or a patchy
          plume, the newest end and any earlier ones of the mission, kept through returns
-         to the search):
-         the plume ends there. In a patchy plume (:attr:`SurgeLmls.intermittency`,
-         the median relative jump between consecutive plume samples, above
+         to the search): the plume ends there. In a patchy plume
+         (:attr:`SurgeLmls.intermittency`, the median relative jump between consecutive
+         plume samples, above
          ``end_probe_jump``) the near field is a thin meandering thread that the passes
          below cross too rarely, and the estimate settled 5–20 cm downwind of the source
          (docs/benchmarks/seeker-wild.md). So the UAV first zigzags up the axis
@@ -233,8 +233,8 @@ class SurgeLmls(ScaleFree):
     def _agreeing_ends(self, seeker: Seeker) -> list[Vec]:
         """The plume ends that agree, or none: ``end_count`` of them (``swing_end_count``
         in a swinging wind, steadiness <= ``swing_steadiness``) within ``end_agree_m`` of
-        the newest; the last ones in a row (``end_agreement = "last"``) or any of the
-        mission's (``"mission"``)."""
+        the newest; any of the mission's when :meth:`_keeps_ends`, else the last ones in
+        a row."""
         count, agree_m = self._agreeing_count(seeker), self._pc.end_agree_m
         if self._keeps_ends(seeker):
             return ends_near_newest(self._ends, count, agree_m)
@@ -275,9 +275,9 @@ class SurgeLmls(ScaleFree):
 
     def _search_again(self, seeker: Seeker, p: Vec) -> Vec:
         """The plume followed was lost or came from outside: search on. Its ends are
-        forgotten, but with ``end_agreement = "mission"`` they are kept for the next
-        plume's ends to agree with (a plume lost in a swinging wind is often the source's;
-        ends that the passes found to be a ghost's are dropped in :meth:`_refine`)."""
+        forgotten unless :meth:`_keeps_ends`: then they are kept for the next plume's ends
+        to agree with (a plume lost in a swinging wind is often the source's; ends that
+        the passes found to be a ghost's are dropped in :meth:`_refine`)."""
         self.mode, self._lost_n = "search", 0
         if not self._keeps_ends(seeker):
             self._ends = []

@@ -57,12 +57,7 @@ from companion.estimator import SourceEstimate
 from companion.estimator.wind_lines import WindLines
 from companion.planner.approach import UpwindZigzag
 from companion.planner.geofence import Geofence, Vec, rotate, unit
-from companion.planner.variants import (
-    ScaleFree,
-    ends_agree,
-    ends_near_newest,
-    scale_free_estimate,
-)
+from companion.planner.variants import ScaleFree, ends_near_newest, scale_free_estimate
 from companion.samples import Sample
 
 if TYPE_CHECKING:
@@ -235,10 +230,9 @@ class SurgeLmls(ScaleFree):
         in a swinging wind, steadiness <= ``swing_steadiness``) within ``end_agree_m`` of
         the newest; any of the mission's when :meth:`_keeps_ends`, else the last ones in
         a row."""
-        count, agree_m = self._agreeing_count(seeker), self._pc.end_agree_m
-        if self._keeps_ends(seeker):
-            return ends_near_newest(self._ends, count, agree_m)
-        return self._ends[-count:] if ends_agree(self._ends, count, agree_m) else []
+        count = self._agreeing_count(seeker)
+        pool = self._ends if self._keeps_ends(seeker) else self._ends[-count:]
+        return ends_near_newest(pool, count, self._pc.end_agree_m)
 
     def _gamma(self) -> float:
         return self._pc.gamma_m
@@ -292,8 +286,7 @@ class SurgeLmls(ScaleFree):
         rule = self._pc.end_agreement
         if rule != "unsteady":
             return rule == "mission"
-        swinging = seeker.wind_steadiness <= self._pc.swing_steadiness
-        return swinging or self.intermittency > self._pc.end_probe_jump
+        return seeker.wind_steadiness <= self._pc.swing_steadiness or self.patchy
 
     def _search(self, seeker: Seeker, p: Vec) -> Vec:
         pc = self._pc
@@ -330,19 +323,23 @@ class SurgeLmls(ScaleFree):
             self._median_jump = (n, float(np.median(self._jumps)))
         return self._median_jump[1]
 
+    @property
+    def patchy(self) -> bool:
+        """The plume is patchy: :attr:`intermittency` above ``end_probe_jump``."""
+        return self.intermittency > self._pc.end_probe_jump
+
     def estimate(self, seeker: Seeker) -> SourceEstimate:
         """:func:`scale_free_estimate`; with ``surge_estimate = "wind-lines"`` pulled onto
         the strong readings' wind lines once the plume is patchy (``end_probe_jump``): in
         a smooth plume the best readings lie on the source's axis already."""
-        patchy = self.intermittency > self._pc.end_probe_jump
-        lines = self._lines if patchy else None
+        lines = self._lines if self.patchy else None
         return scale_free_estimate(seeker, self.scale, self._strong, self._pc, lines)
 
     def _start_probe(self, seeker: Seeker, p: Vec, end: Vec) -> Vec | None:
         """The plume ends at ``end``: the first leg of the zigzag up the axis from
         ``end_probe_back_m`` downwind of it (if ``end_probe_legs``), else the passes."""
         pc = self._pc
-        if pc.end_probe_legs == 0 or self.intermittency <= pc.end_probe_jump:
+        if pc.end_probe_legs == 0 or not self.patchy:
             self._enter_refine()
             return self._refine(seeker, p)
         self.mode = "probe"

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.integration
 #: a working method then fails this test about 1 % of the time on exp3, and a broken one
 #: (or any abort, failsafe or overrun) fails it outright.
 ATTEMPT_SEEDS = (1, 2)
-FILAMENT_ATTEMPT_SEEDS = (1, 2, 3, 4)
+FILAMENT_ATTEMPT_SEEDS = (1, 2, 3, 4, 5)
 
 
 @pytest.mark.parametrize("scenario", ["exp1", "exp2", "exp3"])
@@ -103,10 +103,16 @@ def test_the_new_planner_finds_the_source_in_the_filament_world(
     """surge-lmls through mavsdk and the stand-in in the intermittent filament plume; the
     stand-in's world is built from the same [world] model the batch simulator uses.
 
-    There it finds exp1's source in 87–89 % of missions (p90 error 10–13 cm,
-    docs/benchmarks/seeker-wild.md), and a CI run once missed with two seeds (0.117 and
-    0.141 m); four seeds make a spurious failure about one run in 5 000, while a broken
-    planner, an abort or a failsafe still fails outright."""
+    There it finds exp1's source (a gusty wind) in 92 % of missions in evaluation 6 (87–89 %
+    before; docs/benchmarks/seeker-wild.md), and a CI run once missed with two seeds (0.117
+    and 0.141 m). In a patchy plume a mission may also run to the battery reserve: 8 of that
+    cell's 100, and seed 1 through the stand-in, which is not bit-reproducible, did so at
+    164 s where the batch finds the source at 83 s. That ending is the planner's own (the
+    Seeker stops at ``battery.reserve`` and the runner finishes and lands), so it counts as a
+    miss once the vehicle is down and disarmed with no other failsafe. An attempt then
+    fails about 15 % of the time (8 % not found, 7 % found at the reserve), and five seeds
+    make a spurious failure about one run in 13 000, while a broken planner, any other
+    abort or failsafe, or a battery end that does not land still fails outright."""
     misses = []
     for seed in FILAMENT_ATTEMPT_SEEDS:
         cfg = qball.with_overrides(
@@ -114,6 +120,13 @@ def test_the_new_planner_finds_the_source_in_the_filament_world(
         )
         flight = fly(cfg, tmp_path / f"seed{seed}", scenario=scenario)
         s = flight.summary
+        if s["stop_reason"] == "low_battery":
+            assert s["status"] == "aborted"
+            assert [r["name"] for r in flight.failsafes()] == ["battery"]
+            assert flight.actions("battery") == ["finish_and_land"]
+            assert flight.after.landed_state == "ON_GROUND" and not flight.after.armed
+            misses.append((seed, s["stop_reason"], s["error_m"]))
+            continue
         assert s["status"] == "completed", (s["status"], s["stop_reason"])
         assert s["planner"] == "surge-lmls"
         if s["error_m"] <= 0.10:

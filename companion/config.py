@@ -385,6 +385,10 @@ class PlannerConfig(_Model):
         0, ge=0, le=1000,
         description="surge-lmls: passes with fewer detections found a ghost: search on (0: off)",
     )  # fmt: skip
+    refine_confirm_legs: float = Field(
+        0.0, ge=0.0, le=1.0,
+        description="surge-lmls: a smooth plume met on fewer legs of the passes: a ghost (0: off)",
+    )  # fmt: skip
     end_probe_back_m: float = Field(
         0.1, ge=0.0, description="surge-lmls: ... starting this far downwind of the agreed end"
     )

@@ -143,6 +143,7 @@ class SurgeLmls(ScaleFree):
         self._probe: UpwindZigzag | None = None
         self._prev_reading, self._prev_detection = 0.0, False
         self._refine_hits = 0  # detections since the passes began
+        self._refine_legs = (0, 0)  # (legs flown since the passes began, those that met gas)
         self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
         self._median_jump = (0, 0.0)  # (len(_jumps), their median) when last asked
         self._lines = (
@@ -188,6 +189,8 @@ class SurgeLmls(ScaleFree):
                 return point
             self._enter_refine()
         if self.mode == "refine":
+            legs, met = self._refine_legs
+            self._refine_legs = (legs + 1, met + bool(hits))
             return self._refine(seeker, p)
         if hits:
             origin = self._surge_origin(seeker, hits)
@@ -362,13 +365,26 @@ class SurgeLmls(ScaleFree):
 
     def _enter_refine(self) -> None:
         self.mode, self.refiner, self._refine_hits = "refine", None, 0
+        self._refine_legs = (0, 0)
 
     def _refine(self, seeker: Seeker, p: Vec) -> Vec | None:
-        """The next pass; None: the mission ends. With ``refine_confirm_hits``, passes
-        that met the plume fewer times than that found a ghost's ends (a distractor's
-        passing puffs): back to the search."""
+        """The next pass; None: the mission ends, unless :meth:`_ghost`: back to the
+        search."""
         point = self.refine(seeker, p)
-        if point is None and self._refine_hits < self._pc.refine_confirm_hits:
+        if point is None and self._ghost():
             self._ends = []  # a ghost's: forgotten whatever ``end_agreement`` keeps
             return self._search_again(seeker, p)
         return point
+
+    def _ghost(self) -> bool:
+        """The passes found a ghost's ends (a distractor's passing puffs), not a plume's:
+        they met gas fewer than ``refine_confirm_hits`` times, or, in a smooth plume
+        (not :attr:`patchy`), on fewer than ``refine_confirm_legs`` of their legs. A
+        smooth plume's end is met on most passes over it (on tuning seeds 7050–7149 a
+        found source's passes met it on at least 59 % of legs in 99 of 100 missions);
+        a puff passing through is met on one or two, and then is gone."""
+        pc = self._pc
+        if self._refine_hits < pc.refine_confirm_hits:
+            return True
+        legs, met = self._refine_legs
+        return not self.patchy and met < pc.refine_confirm_legs * legs

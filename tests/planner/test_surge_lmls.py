@@ -309,3 +309,28 @@ def test_unsteady_agreement_keeps_the_ends_only_in_a_patchy_plume_or_a_swinging_
     assert runs["last"]["waypoints"] != runs["mission"]["waypoints"]  # the rules differ here
     for key in ("waypoints", "time_s", "stop_reason"):
         assert runs["unsteady"][key] == runs[like][key], key
+
+
+def test_passes_that_met_a_smooth_plume_on_few_legs_found_a_ghost() -> None:
+    """Built-in world, exp2 in a swinging wind, tuning seed 7073: puffs from a distractor
+    outside the arena draw two surges whose ends agree 0.6 m from the source, and the
+    passes there meet gas on 5 of their 15 legs. Off (``refine_confirm_legs = 0``) that
+    ends the mission there; with half the legs asked for, the ghost is let go, the search
+    goes on and finds the source."""
+    cfg = QBALL.with_overrides(world={"model": "builtin"})
+    scenario = make_scenario(cfg, "exp2", 7073, "variant", None)
+    runs = {}
+    for legs in (0.0, 0.5):
+        modes: list[str] = []
+        summary = run_mission(
+            cfg.with_overrides(planner={"refine_confirm_legs": legs}),
+            scenario,
+            "surge-lmls",
+            on_seeker=lambda s, m=modes: _record_modes(s, m),
+        )
+        runs[legs] = (summary, modes)
+    (off, off_modes), (on, on_modes) = runs[0.0], runs[0.5]
+    assert off["stop_reason"] == "high_reading" and off["error_m"] > 0.5
+    assert "search" not in off_modes[off_modes.index("refine") :]
+    assert "search" in on_modes[on_modes.index("refine") :]  # the ghost let go
+    assert on["error_m"] <= 0.10 < off["error_m"], (on["error_m"], off["error_m"])

@@ -142,8 +142,7 @@ class SurgeLmls(ScaleFree):
         self._lost_n = 0  # times the casts lost the plume since the last search
         self._probe: UpwindZigzag | None = None
         self._prev_reading, self._prev_detection = 0.0, False
-        self._refine_hits = 0  # detections since the passes began
-        self._refine_legs = (0, 0)  # (legs flown since the passes began, those that met gas)
+        self._passes = (0, 0, 0)  # since the passes began: (legs, legs that met gas, detections)
         self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
         self._median_jump = (0, 0.0)  # (len(_jumps), their median) when last asked
         self._lines = (
@@ -171,7 +170,6 @@ class SurgeLmls(ScaleFree):
             self._jumps.append(abs(a - b) / max(a, b))
         self._prev_reading, self._prev_detection = sample.reading, detection
         if detection:
-            self._refine_hits += self.mode == "refine"
             self._last_hit = np.array([sample.x_m, sample.y_m])
             self._leg_hits.append((sample.reading, sample.x_m, sample.y_m))
             self._since_hit = 0
@@ -189,8 +187,8 @@ class SurgeLmls(ScaleFree):
                 return point
             self._enter_refine()
         if self.mode == "refine":
-            legs, met = self._refine_legs
-            self._refine_legs = (legs + 1, met + bool(hits))
+            legs, met, detections = self._passes
+            self._passes = (legs + 1, met + bool(hits), detections + len(hits))
             return self._refine(seeker, p)
         if hits:
             origin = self._surge_origin(seeker, hits)
@@ -364,8 +362,7 @@ class SurgeLmls(ScaleFree):
         return pc.swing_end_count if seeker.wind_steadiness <= pc.swing_steadiness else pc.end_count
 
     def _enter_refine(self) -> None:
-        self.mode, self.refiner, self._refine_hits = "refine", None, 0
-        self._refine_legs = (0, 0)
+        self.mode, self.refiner, self._passes = "refine", None, (0, 0, 0)
 
     def _refine(self, seeker: Seeker, p: Vec) -> Vec | None:
         """The next pass; None: the mission ends, unless :meth:`_ghost`: back to the
@@ -381,10 +378,11 @@ class SurgeLmls(ScaleFree):
         they met gas fewer than ``refine_confirm_hits`` times, or, in a smooth plume
         (not :attr:`patchy`), on fewer than ``refine_confirm_legs`` of their legs. A
         smooth plume's end is met on most passes over it (on tuning seeds 7050–7149 a
-        found source's passes met it on at least 59 % of legs in 99 of 100 missions);
-        a puff passing through is met on one or two, and then is gone."""
+        found source's passes met it on at least half of their legs in 1258 of 1260
+        missions, on three in four in 95 %); a puff passing through is met on one or
+        two legs, and then is gone (seeker-wild.md, step 32)."""
         pc = self._pc
-        if self._refine_hits < pc.refine_confirm_hits:
+        legs, met, detections = self._passes
+        if detections < pc.refine_confirm_hits:
             return True
-        legs, met = self._refine_legs
         return not self.patchy and met < pc.refine_confirm_legs * legs

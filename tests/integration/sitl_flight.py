@@ -58,6 +58,17 @@ class Flight:
     def actions(self, name: str) -> list[str]:
         return [r["action"] for r in self.failsafes(name)]
 
+    def assert_ended_at_the_reserve(self, tolerated: tuple[str, ...] = ()) -> None:
+        """The mission ran to the battery reserve, the Seeker's own stop (a patchy plume or
+        a swinging wind can take that long): the runner finished and landed, the vehicle
+        is down and disarmed, and no failsafe fired but the battery's (and ``tolerated``)."""
+        s = self.summary
+        assert s["stop_reason"] == "low_battery" and s["status"] == "aborted", s["status"]
+        assert self.actions("battery") == ["finish_and_land"], self.failsafes()
+        others = {r["name"] for r in self.failsafes()} - {"battery", *tolerated}
+        assert not others, self.failsafes()
+        assert self.after.landed_state == "ON_GROUND" and not self.after.armed
+
     def phases(self) -> list[str]:
         return [r["phase"] for r in self.records if r["type"] == "phase"]
 

@@ -18,8 +18,10 @@ FIELD_CONFIG = Path(__file__).resolve().parents[2] / "config" / "field.toml"
 
 #: The batch simulator finds a random source in a random wind within 1.5 m in most
 #: missions (docs/benchmarks/field.md), and a flight through the stand-in is not
-#: bit-reproducible, so a miss is flown again with the next seed (three at most); a
-#: broken profile, an abort or a failsafe fails outright.
+#: bit-reproducible, so a miss is flown again with the next seed (three at most). A
+#: mission that runs to the battery reserve (1 of 100 in field run 5's builtin random
+#: gusty cell) is a miss too once it has landed with no failsafe but the battery's and a
+#: resumed sensor hold; a broken profile, any other abort or failsafe fails outright.
 ATTEMPT_SEEDS = (1, 2, 3)
 
 
@@ -41,6 +43,10 @@ def test_the_field_profile_is_flown_and_the_source_found(field: Config, tmp_path
         cfg = field.with_overrides(scenario={"seed": seed})
         flight = fly(cfg, tmp_path / f"seed{seed}", scenario="random")
         s = flight.summary
+        if s["stop_reason"] == "low_battery":
+            flight.assert_ended_at_the_reserve(tolerated=("sensor",))
+            misses.append((seed, s["stop_reason"], s["error_m"]))
+            continue
         assert s["status"] == "completed", (s["status"], s["stop_reason"])
         assert s["planner"] == "surge-lmls"
         if s["error_m"] <= radius:

@@ -121,10 +121,7 @@ def test_the_new_planner_finds_the_source_in_the_filament_world(
         flight = fly(cfg, tmp_path / f"seed{seed}", scenario=scenario)
         s = flight.summary
         if s["stop_reason"] == "low_battery":
-            assert s["status"] == "aborted"
-            assert [r["name"] for r in flight.failsafes()] == ["battery"]
-            assert flight.actions("battery") == ["finish_and_land"]
-            assert flight.after.landed_state == "ON_GROUND" and not flight.after.armed
+            flight.assert_ended_at_the_reserve()
             misses.append((seed, s["stop_reason"], s["error_m"]))
             continue
         assert s["status"] == "completed", (s["status"], s["stop_reason"])

@@ -312,11 +312,12 @@ def test_unsteady_agreement_keeps_the_ends_only_in_a_patchy_plume_or_a_swinging_
 
 
 def test_passes_that_met_a_smooth_plume_on_few_legs_found_a_ghost() -> None:
-    """Built-in world, exp2 in a swinging wind, tuning seed 7073: puffs from a distractor
-    outside the arena draw two surges whose ends agree 0.6 m from the source, and the
-    passes there meet gas on 5 of their 15 legs. Off (``refine_confirm_legs = 0``) that
-    ends the mission there; with half the legs asked for, the ghost is let go, the search
-    goes on and finds the source."""
+    """Built-in world, exp2 in a swinging wind, tuning seed 7073: a distractor puffs just
+    outside the lower fence, 1.4 m from the source; surges on its puffs end by the arena's
+    lower-left corner and three agree there, and the passes meet gas on 5 of their 15
+    legs. Off (``refine_confirm_legs = 0``) the mission ends on them 0.63 m from the
+    source; with half the legs asked for, the ghost is let go, the search goes on and
+    finds the source."""
     cfg = QBALL.with_overrides(world={"model": "builtin"})
     scenario = make_scenario(cfg, "exp2", 7073, "variant", None)
     runs = {}

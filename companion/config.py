@@ -317,6 +317,13 @@ class PlannerConfig(_Model):
         20, ge=2, le=1000, description="surge-lmls: no detection before this many readings"
     )
     surge_m: float = Field(0.4, gt=0.0, description="surge-lmls: surge this far upwind of a hit")
+    surge_aim_rad: float = Field(
+        0.0, ge=0.0, le=math.pi / 2.0,
+        description="surge-lmls: patchy plume: surge towards the estimate within this of upwind",
+    )  # fmt: skip
+    surge_aim_min_m: float = Field(
+        0.1, ge=0.0, description="surge-lmls: ... when the estimate is farther from the start",
+    )  # fmt: skip
     cast_half_m: float = Field(0.25, gt=0.0, description="surge-lmls: first cast's half width")
     cast_growth: float = Field(0.5, ge=0.0, description="surge-lmls: each cast wider by this")
     cast_drift_m: float = Field(0.1, ge=0.0, description="surge-lmls: each cast this downwind")

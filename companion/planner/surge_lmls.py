@@ -195,7 +195,9 @@ class SurgeLmls(ScaleFree):
             u = unit(seeker.upwind())
             if seeker.fence.room_m(seeker.fence.clamp(origin), u) >= self._pc.inflow_edge_m:
                 self.mode, self._surge_from = "surge", origin
-                return self._go(seeker, p, origin + self._pc.surge_m * u)
+                return self._go(
+                    seeker, p, origin + self._pc.surge_m * self._surge_dir(seeker, origin, u)
+                )
             # Gas at the fence's upwind edge came in from outside the arena (a source
             # there, not the one sought): ignore it and go on searching.
             return self._search_again(seeker, p)
@@ -225,6 +227,22 @@ class SurgeLmls(ScaleFree):
         w = np.array([r - floor for r, _, _ in hits])
         w = np.maximum(w, 1e-12)
         return np.asarray(w @ xy / w.sum(), dtype=np.float64)
+
+    def _surge_dir(self, seeker: Seeker, origin: Vec, u: Vec) -> Vec:
+        """Where a surge from ``origin`` heads: upwind (``u``), or with ``surge_aim_rad`` in
+        a patchy plume towards the running estimate when that lies farther than
+        ``surge_aim_min_m`` and within ``surge_aim_rad`` of upwind (seeker-wild.md, step 34)."""
+        pc = self._pc
+        if pc.surge_aim_rad <= 0.0 or not self.patchy:
+            return u
+        est = self.estimate(seeker)
+        if est.method != "readings":
+            return u
+        d = np.array([est.x_m, est.y_m]) - origin
+        dist = float(np.hypot(*d))
+        if dist <= pc.surge_aim_min_m or float(d @ u) < dist * math.cos(pc.surge_aim_rad):
+            return u
+        return np.asarray(d / dist, dtype=np.float64)
 
     def _agreeing_ends(self, seeker: Seeker) -> list[Vec]:
         """The plume ends that agree, or none: ``end_count`` of them (``swing_end_count``

@@ -335,3 +335,39 @@ def test_passes_that_met_a_smooth_plume_on_few_legs_found_a_ghost() -> None:
     assert "search" not in off_modes[off_modes.index("refine") :]
     assert "search" in on_modes[on_modes.index("refine") :]  # the ghost let go
     assert on["error_m"] <= 0.10 < off["error_m"], (on["error_m"], off["error_m"])
+
+
+def test_in_a_patchy_plume_a_surge_heads_for_the_running_estimate() -> None:
+    """``surge_aim_rad``: in the patchy filament plume (exp2, swinging wind, tuning seed
+    7408) surges head for the running estimate when it lies near upwind: the mission flies
+    other waypoints and finds the source that straight-upwind surges miss by 0.63 m. In the
+    built-in world's smooth plume (exp3, steady wind, seed 7400) surges go straight upwind
+    and the mission is the same."""
+    flown, found = {}, {}
+    for model, name, wind, seed in (
+        ("filament", "exp2", "variant", 7408),
+        ("builtin", "exp3", "constant", 7400),
+    ):
+        cfg = QBALL.with_overrides(world={"model": model})
+        scenario = make_scenario(cfg, name, seed, wind, None)
+        for rad in (0.0, 0.6):
+            tracks: list[tuple[float, float]] = []
+
+            def hook(seeker: Seeker, out: list[tuple[float, float]] = tracks) -> None:
+                variant: Any = seeker.variant
+                plan = variant.next_point
+
+                def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
+                    point = plan(s, p, leg_mean)
+                    if point is not None:
+                        out.append((round(float(point[0]), 9), round(float(point[1]), 9)))
+                    return point  # type: ignore[no-any-return]
+
+                variant.next_point = next_point
+
+            summary = run_mission(cfg.with_overrides(planner={"surge_aim_rad": rad}),
+                                  scenario, "surge-lmls", on_seeker=hook)  # fmt: skip
+            flown[(model, rad)], found[(model, rad)] = tracks, summary["error_m"]
+    assert flown[("filament", 0.0)] != flown[("filament", 0.6)]
+    assert found[("filament", 0.6)] <= 0.10 < 0.5 < found[("filament", 0.0)], found
+    assert flown[("builtin", 0.0)] == flown[("builtin", 0.6)]

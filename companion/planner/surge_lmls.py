@@ -9,7 +9,9 @@ search   Nothing detected yet. Every plume from a source inside the arena leaves
          direction), from the end nearer to it; then, still nothing, crosswind lines
          ``sweep_spacing_m`` further upwind each time, across the whole fence.
 surge    After a detection: a leg ``surge_m`` upwind (−ŵ) from the last detection. A
-         surge that met the plume again surges on from its last detection.
+         surge that met the plume again surges on from its last detection. In a patchy
+         plume, with ``surge_aim_rad``, the leg heads for the running estimate instead
+         when that lies within ``surge_aim_rad`` of upwind and beyond ``surge_aim_min_m``.
 cast     A surge without a detection: crosswind legs centred on the last detection,
          alternating sides, half widths ``cast_half_m`` · (1 + i · ``cast_growth``),
          each ``cast_drift_m`` further downwind (the plume was lost upwind of here).
@@ -30,7 +32,8 @@ probe    ``end_count`` surges in a row that ended within ``end_agree_m`` of each
          (``approach.py``'s zigzag, at most ``end_probe_legs`` legs) from
          ``end_probe_back_m`` downwind of the agreed end until two legs read nothing.
 refine   The passes of ``refine.py`` settle the estimate there, centred on the plume's
-         upwind end (``plume_end.py``), and end the mission.
+         upwind end (``plume_end.py``), and end the mission, unless they found a ghost's
+         ends (:meth:`SurgeLmls._ghost`): then the search goes on.
 
 A plume met within ``inflow_edge_m`` of the fence's upwind edge came in from outside
 the arena (another source upwind of it): it is not followed.

@@ -35,7 +35,7 @@ import numpy as np
 from companion.config import PlannerConfig
 from companion.planner.geofence import Vec, rotate, unit
 from companion.planner.surge_lmls import crosswind_line
-from companion.planner.variants import ScaleFree, ends_agree
+from companion.planner.variants import ScaleFree, agreeing_count, ends_agree
 from companion.samples import Sample
 
 if TYPE_CHECKING:
@@ -83,9 +83,7 @@ class SurgeCast(ScaleFree):
             return self._go(seeker, p, origin + pc.surge_m * u)
         if self.mode == "surge":
             self._ends.append((self._surge_from if self._surge_from is not None else p).copy())
-            swinging = seeker.wind_steadiness <= pc.swing_steadiness
-            if ends_agree(self._ends, pc.swing_end_count if swinging else pc.end_count,
-                          pc.end_agree_m):  # fmt: skip
+            if ends_agree(self._ends, agreeing_count(seeker, pc), pc.end_agree_m):
                 self.mode = "refine"
                 return self.refine(seeker, p)
             self.mode, self._cast_i = "cast", 0

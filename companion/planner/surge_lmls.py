@@ -60,7 +60,13 @@ from companion.estimator import SourceEstimate
 from companion.estimator.wind_lines import WindLines
 from companion.planner.approach import UpwindZigzag
 from companion.planner.geofence import Geofence, Vec, rotate, unit
-from companion.planner.variants import ScaleFree, ends_near_newest, scale_free_estimate
+from companion.planner.variants import (
+    ScaleFree,
+    agreeing_count,
+    ends_near_newest,
+    scale_free_estimate,
+    swinging,
+)
 from companion.samples import Sample
 
 if TYPE_CHECKING:
@@ -252,7 +258,7 @@ class SurgeLmls(ScaleFree):
         in a swinging wind, steadiness <= ``swing_steadiness``) within ``end_agree_m`` of
         the newest; any of the mission's when :meth:`_keeps_ends`, else the last ones in
         a row."""
-        count = self._agreeing_count(seeker)
+        count = agreeing_count(seeker, self._pc)
         pool = self._ends if self._keeps_ends(seeker) else self._ends[-count:]
         return ends_near_newest(pool, count, self._pc.end_agree_m)
 
@@ -308,7 +314,7 @@ class SurgeLmls(ScaleFree):
         rule = self._pc.end_agreement
         if rule != "unsteady":
             return rule == "mission"
-        return seeker.wind_steadiness <= self._pc.swing_steadiness or self.patchy
+        return swinging(seeker, self._pc) or self.patchy
 
     def _search(self, seeker: Seeker, p: Vec) -> Vec:
         pc = self._pc
@@ -377,10 +383,6 @@ class SurgeLmls(ScaleFree):
         assert self._probe is not None
         centre = np.array(seeker.tracker.centroid())
         return self._probe.next_point(p, centre, unit(seeker.upwind()), leg_detected)
-
-    def _agreeing_count(self, seeker: Seeker) -> int:
-        pc = self._pc
-        return pc.swing_end_count if seeker.wind_steadiness <= pc.swing_steadiness else pc.end_count
 
     def _enter_refine(self) -> None:
         self.mode, self.refiner, self._passes = "refine", None, (0, 0, 0)

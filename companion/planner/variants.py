@@ -179,6 +179,17 @@ def ends_agree(ends: list[Vec], count: int, agree_m: float) -> bool:
     return all(float(np.hypot(*(e - last[-1]))) <= agree_m for e in last)
 
 
+def swinging(seeker: Seeker, pc: PlannerConfig) -> bool:
+    """A swinging wind: the Seeker's ``wind_steadiness`` at most ``swing_steadiness``."""
+    return seeker.wind_steadiness <= pc.swing_steadiness
+
+
+def agreeing_count(seeker: Seeker, pc: PlannerConfig) -> int:
+    """How many plume ends must agree: ``swing_end_count`` in a swinging wind, whose
+    meanders fake plume ends, else ``end_count``."""
+    return pc.swing_end_count if swinging(seeker, pc) else pc.end_count
+
+
 def ends_near_newest(ends: list[Vec], count: int, agree_m: float) -> list[Vec]:
     """The newest plume end and every earlier one within ``agree_m`` of it, if they are
     at least ``count``; else none. Unlike :func:`ends_agree`, ends that are not in a row
@@ -310,9 +321,9 @@ class IsaLmls(_FixedThreshold):
         # In a swinging wind the paper's map has zeroed the source's cell in most
         # missions (docs/benchmarks/lmls.md, "Calibration"): h comes from the map with
         # the false-alarm floor there, which keeps it, and leans upwind less.
-        swinging = seeker.wind_steadiness <= pc.swing_steadiness
-        h_map = seeker.region_map if swinging else seeker.lmap
-        lean = pc.swing_heuristic_upwind_pull if swinging else pc.heuristic_upwind_pull
+        swings = swinging(seeker, pc)
+        h_map = seeker.region_map if swings else seeker.lmap
+        lean = pc.swing_heuristic_upwind_pull if swings else pc.heuristic_upwind_pull
         h = np.array(h_map.most_probable())
         move = integrated_move(
             ctx, h, pc.epsilon, pc.isa_pull, seeker.rng, seeker.leg_upwind, pc.upwind_pull, lean
@@ -334,7 +345,7 @@ class IsaLmls(_FixedThreshold):
         if self.approach is None:
             if seeker.psi_max < pc.approach_reading or not np.any(seeker.wind_mean):
                 return None
-            if seeker.wind_steadiness > pc.swing_steadiness:
+            if not swinging(seeker, pc):
                 return None  # a steady wind: ISA climbs the plume without the zigzag
             self.approach = UpwindZigzag(
                 seeker.fence, pc.gamma_m, pc.approach_half_m, pc.approach_pitch_m,

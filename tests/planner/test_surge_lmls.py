@@ -4,6 +4,7 @@ plume from outside, and the same mission for any sensor scale."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -106,17 +107,32 @@ def test_the_plume_is_patchy_when_consecutive_plume_samples_jump() -> None:
     assert patchy.variant.intermittency > 0.5  # type: ignore[attr-defined]
 
 
-def _record_modes(seeker: Seeker, modes: list[str]) -> None:
-    """Append the planner's mode to ``modes`` after each of its waypoints."""
+def _after_each_waypoint(seeker: Seeker, record: Callable[[Any, Any], None]) -> None:
+    """Call ``record(variant, point)`` after each of the planner's waypoints."""
     variant: Any = seeker.variant
     plan = variant.next_point
 
     def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
         point = plan(s, p, leg_mean)
-        modes.append(variant.mode)
+        record(variant, point)
         return point  # type: ignore[no-any-return]
 
     variant.next_point = next_point
+
+
+def _record_modes(seeker: Seeker, modes: list[str]) -> None:
+    """Append the planner's mode to ``modes`` after each of its waypoints."""
+    _after_each_waypoint(seeker, lambda variant, _point: modes.append(variant.mode))
+
+
+def _record_waypoints(seeker: Seeker, points: list[tuple[float, float]]) -> None:
+    """Append each waypoint (rounded to 1 nm) to ``points``."""
+
+    def record(_variant: Any, point: Any) -> None:
+        if point is not None:
+            points.append((round(float(point[0]), 9), round(float(point[1]), 9)))
+
+    _after_each_waypoint(seeker, record)
 
 
 def _modes_and_waypoints(
@@ -352,21 +368,12 @@ def test_in_a_patchy_plume_a_surge_heads_for_the_running_estimate() -> None:
         scenario = make_scenario(cfg, name, seed, wind, None)
         for rad in (0.0, 0.6):
             tracks: list[tuple[float, float]] = []
-
-            def hook(seeker: Seeker, out: list[tuple[float, float]] = tracks) -> None:
-                variant: Any = seeker.variant
-                plan = variant.next_point
-
-                def next_point(s: Seeker, p: np.ndarray, leg_mean: float) -> np.ndarray | None:
-                    point = plan(s, p, leg_mean)
-                    if point is not None:
-                        out.append((round(float(point[0]), 9), round(float(point[1]), 9)))
-                    return point  # type: ignore[no-any-return]
-
-                variant.next_point = next_point
-
-            summary = run_mission(cfg.with_overrides(planner={"surge_aim_rad": rad}),
-                                  scenario, "surge-lmls", on_seeker=hook)  # fmt: skip
+            summary = run_mission(
+                cfg.with_overrides(planner={"surge_aim_rad": rad}),
+                scenario,
+                "surge-lmls",
+                on_seeker=lambda s, t=tracks: _record_waypoints(s, t),
+            )
             flown[(model, rad)], found[(model, rad)] = tracks, summary["error_m"]
     assert flown[("filament", 0.0)] != flown[("filament", 0.6)]
     assert found[("filament", 0.6)] <= 0.10 < 0.5 < found[("filament", 0.0)], found

@@ -258,7 +258,7 @@ class Seeker:
 
     def upwind(self) -> Vec:
         """Against the mean wind; against the last heading (or −x) before any wind."""
-        if np.any(self.wind_mean):
+        if self.wind_mean[0] != 0.0 or self.wind_mean[1] != 0.0:
             return np.asarray(-self.wind_mean, dtype=np.float64)
         return -(self.heading if self.heading is not None else np.array([1.0, 0.0]))
 

@@ -41,20 +41,27 @@ class StrongReadings:
         self.fraction = fraction
         self.highest = -np.inf
         self._kept: list[tuple[float, float, float]] = []
+        self._xy: NDArray[np.float64] | None = None  # positions(), until the store changes
 
     def add(self, reading: float, x_m: float, y_m: float) -> None:
         if reading > self.highest:
             self.highest = reading
             bar = self.fraction * reading
             self._kept = [r for r in self._kept if r[0] >= bar]
+            self._xy = None
         if reading >= self.fraction * self.highest:
             self._kept.append((reading, x_m, y_m))
+            self._xy = None
 
     def positions(self) -> NDArray[np.float64]:
-        """(n, 2) positions of the kept readings, in arrival order."""
-        if not self._kept:
-            return np.zeros((0, 2))
-        return np.array([(x, y) for _, x, y in self._kept], dtype=np.float64)
+        """(n, 2) positions of the kept readings, in arrival order (read-only: the
+        running estimate asks for them after every sample, so the array is kept until
+        the store changes)."""
+        if self._xy is None:
+            xy = np.array([(x, y) for _, x, y in self._kept], dtype=np.float64).reshape(-1, 2)
+            xy.flags.writeable = False
+            self._xy = xy
+        return self._xy
 
     def __len__(self) -> int:
         return len(self._kept)
@@ -68,7 +75,7 @@ def pass_centre(b: Vec, upwind: Vec, strong_xy: NDArray[np.float64], across_m: f
     n = rotate(u, np.pi / 2.0)
     rel = strong_xy - b
     near = np.abs(rel @ n) <= across_m
-    if not np.any(near):
+    if not near.any():
         return np.asarray(b, dtype=np.float64).copy()
-    ahead = float(np.max(rel[near] @ u))
+    ahead = float((rel[near] @ u).max())
     return np.asarray(b + max(ahead, 0.0) * u, dtype=np.float64)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from companion.estimator.reading_scale import ReadingScale
+from companion.estimator.reading_scale import ReadingScale, median, quantile
 
 
 def _noise(rng: np.random.Generator, n: int, std: float = 0.05) -> np.ndarray:
@@ -78,3 +78,15 @@ def test_bad_settings_are_refused(kw: dict[str, float]) -> None:
 def test_a_reading_that_is_not_finite_is_refused() -> None:
     with pytest.raises(ValueError, match="finite"):
         ReadingScale(12.0, 20).add(float("nan"))
+
+
+@pytest.mark.parametrize("q", [0.0, 0.05, 0.2, 0.5, 0.77, 1.0])
+def test_median_and_quantile_are_numpys_exactly(q: float) -> None:
+    rng = np.random.default_rng(3)
+    for n in [*range(1, 60), 199, 1199, 1200]:
+        # ties and clipped zeros as a clean-air sensor gives them, and plain noise
+        for values in (np.maximum(rng.normal(0.0, 1.0, n), 0.0), rng.random(n)):
+            kept = values.copy()
+            assert median(values) == float(np.median(values))
+            assert quantile(values, q) == float(np.quantile(values, q))
+            np.testing.assert_array_equal(values, kept)  # the input is not reordered

@@ -316,6 +316,11 @@ class PlannerConfig(_Model):
     scale_min_samples: int = Field(
         20, ge=2, le=1000, description="surge-lmls: no detection before this many readings"
     )
+    start_recall_s: float = Field(
+        0.0, ge=0.0, le=60.0,
+        description="surge-lmls: readings taken before the level was known, for this long after, "
+        "count as a crossing once above it (a start in the plume; 0: off)",
+    )  # fmt: skip
     surge_m: float = Field(0.4, gt=0.0, description="surge-lmls: surge this far upwind of a hit")
     surge_aim_rad: float = Field(
         0.0, ge=0.0, le=math.pi / 2.0,

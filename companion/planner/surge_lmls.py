@@ -8,6 +8,10 @@ search   Nothing detected yet. Every plume from a source inside the arena leaves
          whose outward normal n has n · ŵ > ``sweep_min_cos`` (ŵ the measured mean wind
          direction), from the end nearer to it; then, still nothing, crosswind lines
          ``sweep_spacing_m`` further upwind each time, across the whole fence.
+         A start inside the plume reads gas before the sensor's scale is learned,
+         when nothing can be a detection yet: with ``start_recall_s``, those first
+         readings are judged again against the level for that long once it is known,
+         and those above it count as the first crossing (the surge sets off from them).
 surge    After a detection: a leg ``surge_m`` upwind (−ŵ) from the last detection. A
          surge that met the plume again surges on from its last detection. In a patchy
          plume, with ``surge_aim_rad``, the leg heads for the running estimate instead
@@ -152,6 +156,8 @@ class SurgeLmls(ScaleFree):
         self._probe: UpwindZigzag | None = None
         self._prev_reading, self._prev_detection = 0.0, False
         self._passes = (0, 0, 0)  # since the passes began: (legs, legs that met gas, detections)
+        self._early: list[tuple[float, float, float]] = []  # (reading, x, y) before the level
+        self._level_since_s: float | None = None  # when the level was first known
         self._jumps: list[float] = []  # |r_t - r_t-1| / max of two plume samples in a row
         self._median_jump = (0, 0.0)  # (len(_jumps), their median) when last asked
         self._lines = (
@@ -168,7 +174,10 @@ class SurgeLmls(ScaleFree):
         detections, then ``exit_samples`` samples in a row without one (the UAV is out
         of the plume on its far side, so the crossing's centre is known).
         """
+        unscaled = self.scale.level is None  # nothing could be a detection yet
         self.learn(sample)
+        if unscaled and self._pc.start_recall_s > 0.0:
+            self._early.append((sample.reading, sample.x_m, sample.y_m))
         if self._lines is not None:
             self._lines.add(
                 sample.t_s, sample.x_m, sample.y_m, sample.reading,
@@ -182,10 +191,36 @@ class SurgeLmls(ScaleFree):
             self._last_hit = np.array([sample.x_m, sample.y_m])
             self._leg_hits.append((sample.reading, sample.x_m, sample.y_m))
             self._since_hit = 0
+            self._early = []
             return False
         self._since_hit += 1
         crossed = bool(self._leg_hits) and self._since_hit == self._pc.exit_samples
-        return crossed and self.mode in ("search", "cast", "reacquire")
+        if crossed and self.mode in ("search", "cast", "reacquire"):
+            return True
+        return self._recall(sample)
+
+    def _recall(self, sample: Sample) -> bool:
+        """The readings taken before the level was known (``_early``) that lie above it,
+        within ``start_recall_s`` of its first being known and while still searching with
+        no detection: they become this leg's hits, a crossing found late. True: abandon the
+        waypoint (the surge sets off from them). The level falls as the first clean air
+        comes in; a later, lower level would let old noise through, hence the time limit
+        (seeker-wild.md, step 35)."""
+        if not self._early or self.scale.level is None:
+            return False
+        if self._level_since_s is None:
+            self._level_since_s = sample.t_s
+        late = sample.t_s - self._level_since_s > self._pc.start_recall_s
+        if late or self.mode != "search" or self._leg_hits:
+            self._early = []
+            return False
+        level = self.scale.level
+        hits = [h for h in self._early if h[0] > level]
+        if not hits:
+            return False
+        self._early, self._leg_hits = [], hits
+        self._last_hit = np.array(hits[-1][1:])
+        return True
 
     # ----------------------------------------------------------------- output
     def next_point(self, seeker: Seeker, p: Vec, leg_mean: float) -> Vec | None:

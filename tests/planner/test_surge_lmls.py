@@ -333,8 +333,9 @@ def test_passes_that_met_a_smooth_plume_on_few_legs_found_a_ghost() -> None:
     lower-left corner and three agree there, and the passes meet gas on 5 of their 15
     legs. Off (``refine_confirm_legs = 0``) the mission ends on them 0.63 m from the
     source; with half the legs asked for, the ghost is let go, the search goes on and
-    finds the source."""
-    cfg = QBALL.with_overrides(world={"model": "builtin"})
+    finds the source. Flown as step 32 found it, without ``start_recall_s`` (step 35), whose
+    surge from the start takes this mission past the distractor's puffs."""
+    cfg = QBALL.with_overrides(world={"model": "builtin"}, planner={"start_recall_s": 0.0})
     scenario = make_scenario(cfg, "exp2", 7073, "variant", None)
     runs = {}
     for legs in (0.0, 0.5):
@@ -378,3 +379,82 @@ def test_in_a_patchy_plume_a_surge_heads_for_the_running_estimate() -> None:
     assert flown[("filament", 0.0)] != flown[("filament", 0.6)]
     assert found[("filament", 0.6)] <= 0.10 < 0.5 < found[("filament", 0.0)], found
     assert flown[("builtin", 0.0)] == flown[("builtin", 0.6)]
+
+
+def _start_in_the_plume(
+    seeker: Seeker, plume_std: float, clean_std: float, clean_n: int, quiet_n: int
+) -> float:
+    """2 s of gas at the start (1.0 ± ``plume_std``, before the level is known), then clean
+    air (|N(0, clean_std)|, ``clean_n`` samples, then ``quiet_n`` of |N(0, 0.001)|), flying
+    along +y; stops when the planner abandons its waypoint. Returns the next sample's time."""
+    rng = np.random.default_rng(4)
+    seeker.next_waypoint(1.0, 1.0)
+    gas = np.maximum(rng.normal(1.0, plume_std, 20), 0.0)
+    t = _feed(seeker, 0.0, np.full(20, 1.0), 1.0, list(gas))
+    for std, n in ((clean_std, clean_n), (0.001, quiet_n)):
+        for r in np.abs(rng.normal(0.0, std, n)):
+            y = 1.0 + 0.015 * (t / 0.1 - 19)
+            seeker.add_sample(Sample(t, 1.0, y, float(r), 0.05, 0.0))
+            t += 0.1
+            if seeker.wants_new_waypoint:
+                return t
+    return t
+
+
+def test_gas_read_before_the_scale_was_learned_is_the_first_crossing() -> None:
+    """``start_recall_s``: a start inside the plume reads gas in the first 2 s, before any
+    reading can be a detection. Once clean air has set the level, those readings lie above
+    it: the planner abandons the sweep and surges upwind from where they were taken."""
+    off = _seeker(start_recall_s=0.0)
+    _start_in_the_plume(off, 0.01, 0.03, 40, 0)
+    assert not off.wants_new_waypoint and off.variant.mode == "search"  # type: ignore[attr-defined]
+    on = _seeker(start_recall_s=3.0)
+    t = _start_in_the_plume(on, 0.01, 0.03, 40, 0)
+    # a few clean samples set the level (recomputed every 5 samples)
+    assert on.wants_new_waypoint and t < 2.0 + 0.7
+    wp = on.next_waypoint(1.0, 1.0 + 0.015 * (t / 0.1 - 20))
+    assert wp is not None and on.variant.mode == "surge"  # type: ignore[attr-defined]
+    # upwind (-x) of the start, where the gas was read: surge_m = 0.4 m
+    assert (wp.x_m, wp.y_m) == pytest.approx((0.6, 1.0), abs=0.02)
+
+
+def test_gas_read_before_the_scale_was_learned_is_forgotten_after_start_recall_s() -> None:
+    """Patchy gas and then noisy clean air keep the level above the first readings for
+    more than 3 s after it is known; when quiet air brings it down (8.4 s in), they
+    are too old to count with ``start_recall_s = 3``, and still count with 60 s."""
+    short = _seeker(start_recall_s=3.0)
+    _start_in_the_plume(short, 0.3, 0.5, 40, 80)
+    assert not short.wants_new_waypoint and short.variant.mode == "search"  # type: ignore[attr-defined]
+    long = _seeker(start_recall_s=60.0)
+    t = _start_in_the_plume(long, 0.3, 0.5, 40, 80)
+    assert long.wants_new_waypoint and t > 2.0 + 3.0  # known at 2 s, then 3 s
+
+
+def test_a_start_inside_the_plume_surges_at_once_instead_of_after_the_sweep() -> None:
+    """In the paper's set-up (built-in exp1, steady wind, tuning seed 7560) the UAV starts
+    inside the plume. Without ``start_recall_s`` it sweeps the downwind edges and surges
+    21.6 s in; with it, the surge sets off from the start as soon as the level is known,
+    and the mission finds the source sooner."""
+    cfg = QBALL.with_overrides(world={"model": "builtin"})
+    scenario = make_scenario(cfg, "exp1", 7560, "constant", None)
+    first, found, took = {}, {}, {}
+    for recall in (0.0, 3.0):
+        log: list[tuple[str, int, Any]] = []
+
+        def watch(s: Seeker, log: list[tuple[str, int, Any]] = log) -> None:
+            _after_each_waypoint(
+                s, lambda v, _p: log.append((v.mode, s.samples_taken, v._surge_from))
+            )
+
+        summary = run_mission(
+            cfg.with_overrides(planner={"start_recall_s": recall}), scenario, "surge-lmls",
+            on_seeker=watch,
+        )  # fmt: skip
+        first[recall] = next(entry for entry in log if entry[0] == "surge")
+        found[recall], took[recall] = summary["error_m"], summary["time_s"]
+    assert first[0.0][1] > 200  # samples (10 Hz): after the sweep
+    assert first[3.0][1] <= 25  # as soon as the level is known (20 samples)
+    origin = first[3.0][2]
+    assert math.hypot(origin[0] - scenario.start_x_m, origin[1] - scenario.start_y_m) < 0.2
+    assert found[3.0] <= 0.10 and found[0.0] <= 0.10, found
+    assert took[3.0] < took[0.0] - 10.0, took

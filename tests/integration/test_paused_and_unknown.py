@@ -41,10 +41,14 @@ def test_a_battery_charge_unknown_for_a_moment_pauses_and_the_mission_goes_on(
 ) -> None:
     async def blip(runner: MissionRunner, sitl: SitlThread) -> None:
         await wait_phase(runner, Phase.SURVEY)
-        # BATTERY_STATUS comes at 0.5 Hz: 6 s is 3 of them, and well under sensor_timeout_s
+        # BATTERY_STATUS comes at 0.5 Hz: 6 s is 3 of them
         await inject(sitl, "battery_unknown", duration_s=6.0)
 
-    flight = fly(short(qball, 2), tmp_path, during=blip)
+    # a blip far under the hold's timeout: with the default 10 s a loaded machine (CI with
+    # every core busy) delivered the next known charge 10.02 s after the hold began, and
+    # the mission ended; how fast the machine is must not decide what this test sees
+    cfg = short(qball, 2, failsafe={"sensor_timeout_s": 30.0})
+    flight = fly(cfg, tmp_path, during=blip)
     assert flight.actions("battery") == ["unknown_hold", "resume"]
     assert flight.summary["status"] == "completed"
 

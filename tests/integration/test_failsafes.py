@@ -216,7 +216,9 @@ def test_nan_gas_readings_hold_the_vehicle_until_they_are_valid_again(
         await wait_phase(runner, Phase.SURVEY)
         await inject(sitl, "gas_nan", duration_s=6.0)  # > stale_after_s, < sensor_timeout_s
 
-    cfg = short(qball, 2, sensors={"gas": "mavlink"})
+    # far under the hold's timeout, so that a loaded machine cannot stretch the hold past
+    # it (the battery blip in test_paused_and_unknown.py did, with the default 10 s)
+    cfg = short(qball, 2, sensors={"gas": "mavlink"}, failsafe={"sensor_timeout_s": 30.0})
     flight = fly(cfg, tmp_path, during=nan)
     # hold, then resume; on a starved machine a telemetry stall may hold it once more,
     # but every hold is resumed and none ends the mission

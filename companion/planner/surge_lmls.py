@@ -201,17 +201,17 @@ class SurgeLmls(ScaleFree):
 
     def _recall(self, sample: Sample) -> bool:
         """The readings taken before the level was known (``_early``) that lie above it,
-        within ``start_recall_s`` of its first being known and while still searching with
-        no detection: they become this leg's hits, a crossing found late. True: abandon the
-        waypoint (the surge sets off from them). The level falls as the first clean air
-        comes in; a later, lower level would let old noise through, hence the time limit
-        (seeker-wild.md, step 35)."""
+        within ``start_recall_s`` of its first being known and while still searching:
+        they become this leg's hits, a crossing found late. True: abandon the waypoint
+        (the surge sets off from them). A detection has emptied ``_early`` already
+        (:meth:`observe`). The level falls as the first clean air comes in; a later, lower
+        level would let old noise through, hence the time limit (seeker-wild.md, step 35)."""
         if not self._early or self.scale.level is None:
             return False
         if self._level_since_s is None:
             self._level_since_s = sample.t_s
         late = sample.t_s - self._level_since_s > self._pc.start_recall_s
-        if late or self.mode != "search" or self._leg_hits:
+        if late or self.mode != "search":
             self._early = []
             return False
         level = self.scale.level

@@ -362,6 +362,10 @@ class PlannerConfig(_Model):
     inflow_edge_m: float = Field(
         0.1, ge=0.0, description="surge-lmls: gas this close to the upwind fence came from outside"
     )
+    swing_inflow_edge_m: float | None = Field(
+        None, ge=0.0,
+        description="surge-lmls: inflow_edge_m in a swinging wind (unset: the same)",
+    )  # fmt: skip
     end_count: int = Field(
         2, ge=2, le=10, description="surge-lmls: this many plume ends in a row must agree"
     )

@@ -40,7 +40,9 @@ refine   The passes of ``refine.py`` settle the estimate there, centred on the p
          ends (:meth:`SurgeLmls._ghost`): then the search goes on.
 
 A plume met within ``inflow_edge_m`` of the fence's upwind edge came in from outside
-the arena (another source upwind of it): it is not followed.
+the arena (another source upwind of it): it is not followed. In a swinging wind the band
+is ``swing_inflow_edge_m`` (shipped: 0, no band): the mean wind lags the wind that carried
+the gas there, and a source beside the fence sends its plume to the fence.
 
 Detections come from :class:`~companion.estimator.reading_scale.ReadingScale` (the
 sensor's floor and noise learned in flight), so the planner makes the same decisions
@@ -237,7 +239,7 @@ class SurgeLmls(ScaleFree):
         if hits:
             origin = self._surge_origin(seeker, hits)
             u = unit(seeker.upwind())
-            if seeker.fence.room_m(seeker.fence.clamp(origin), u) >= self._pc.inflow_edge_m:
+            if not self._inflow(seeker, origin, u):
                 self.mode, self._surge_from = "surge", origin
                 return self._go(
                     seeker, p, origin + self._pc.surge_m * self._surge_dir(seeker, origin, u)
@@ -259,6 +261,19 @@ class SurgeLmls(ScaleFree):
         if self._cast_i < self._pc.cast_max:
             return self._cast(seeker, p)
         return self._lost(seeker, p)
+
+    def _inflow(self, seeker: Seeker, origin: Vec, u: Vec) -> bool:
+        """Gas met at ``origin`` came in from outside the arena: it lies within
+        ``inflow_edge_m`` of the fence upwind (``u``), or in a swinging wind (steadiness
+        <= ``swing_steadiness``) within ``swing_inflow_edge_m`` when that is set. There
+        the mean wind lags the wind that carried the gas by tens of degrees, and a source
+        0.15 m from the fence sends its plume to hits the rule took for gas from outside
+        (seeker-wild.md, steps 39 and 42)."""
+        pc = self._pc
+        edge = pc.inflow_edge_m
+        if pc.swing_inflow_edge_m is not None and swinging(seeker, pc):
+            edge = pc.swing_inflow_edge_m
+        return seeker.fence.room_m(seeker.fence.clamp(origin), u) < edge
 
     def _surge_origin(self, seeker: Seeker, hits: list[tuple[float, float, float]]) -> Vec:
         """Where a surge starts: after a surge, its most upwind detection; after a

@@ -95,6 +95,40 @@ def test_gas_at_the_upwind_fence_came_from_outside_and_is_not_followed() -> None
     assert seeker.variant.mode == "search"  # type: ignore[attr-defined]
 
 
+def _feed_swinging(
+    seeker: Seeker, t0: float, xs: np.ndarray, y: float, readings: list[float]
+) -> float:
+    """Like :func:`_feed`, the wind from 45 degrees either side of +x in turn: mean +x,
+    steadiness |mean| / mean speed = cos 45 degrees, a swinging wind."""
+    t = t0
+    for i, (x, r) in enumerate(zip(xs, readings, strict=True)):
+        v = 0.05 if i % 2 == 0 else -0.05
+        seeker.add_sample(Sample(t, float(x), y, r, 0.05, v))
+        t += 0.1
+    return t
+
+
+@pytest.mark.parametrize(("swinging", "edge", "mode"), [
+    (True, None, "search"),  # unset: inflow_edge_m in any wind
+    (True, 0.0, "surge"),  # a swinging wind: gas at the upwind fence is followed
+    (False, 0.0, "search"),  # a steady wind keeps inflow_edge_m
+])  # fmt: skip
+def test_in_a_swinging_wind_gas_at_the_upwind_fence_is_followed_with_swing_inflow_edge_m(
+    swinging: bool, edge: float | None, mode: str
+) -> None:
+    """A source 0.15 m from the fence sends its plume to the fence when the wind swings
+    (seeker-wild.md, step 42); gas there is then not taken for another source's."""
+    seeker = _seeker(swing_inflow_edge_m=edge)
+    feed = _feed_swinging if swinging else _feed
+    seeker.next_waypoint(1.0, 1.0)
+    t = feed(seeker, 0.0, np.full(40, 1.0), 1.0, [0.0, 0.01] * 20)
+    assert (seeker.wind_steadiness <= QBALL.planner.swing_steadiness) == swinging
+    t = feed(seeker, t, np.full(5, 0.06), 1.0, [2.0] * 5)  # at the upwind edge (x = 0.05)
+    feed(seeker, t, np.full(10, 0.06), 1.0, [0.0] * 10)
+    seeker.next_waypoint(0.06, 1.0)
+    assert seeker.variant.mode == mode  # type: ignore[attr-defined]
+
+
 def test_the_plume_is_patchy_when_consecutive_plume_samples_jump() -> None:
     smooth, patchy = _seeker(), _seeker()
     rng = np.random.default_rng(2)
@@ -247,8 +281,11 @@ def test_with_mission_agreement_ends_outlive_a_return_to_the_search() -> None:
     """Filament world, random variant wind and direction, tuning seed 6001: a plume is let
     go once (back to the search). With ``"last"`` its ends are forgotten; with
     ``"mission"`` they are kept, the next plume's ends agree with them, and the probe
-    starts five waypoints sooner."""
-    cfg = QBALL.with_overrides(world={"model": "filament"})
+    starts five waypoints sooner. The plume is let go as gas from outside, so this
+    recorded situation flies the inflow band in the swinging wind too (as before step 42)."""
+    cfg = QBALL.with_overrides(
+        world={"model": "filament"}, planner={"swing_inflow_edge_m": None}
+    )
     scenario = make_scenario(cfg, "random", 6001, "variant", "random")
     runs = {}
     for rule in ("last", "mission"):
@@ -359,13 +396,16 @@ def test_in_a_patchy_plume_a_surge_heads_for_the_running_estimate() -> None:
     7408) surges head for the running estimate when it lies near upwind: the mission flies
     other waypoints and finds the source that straight-upwind surges miss by 0.63 m. In the
     built-in world's smooth plume (exp3, steady wind, seed 7400) surges go straight upwind
-    and the mission is the same."""
+    and the mission is the same. The recorded situation flies the inflow band in the
+    swinging wind too (as before step 42, which changed this mission's course)."""
     flown, found = {}, {}
     for model, name, wind, seed in (
         ("filament", "exp2", "variant", 7408),
         ("builtin", "exp3", "constant", 7400),
     ):
-        cfg = QBALL.with_overrides(world={"model": model})
+        cfg = QBALL.with_overrides(
+            world={"model": model}, planner={"swing_inflow_edge_m": None}
+        )
         scenario = make_scenario(cfg, name, seed, wind, None)
         for rad in (0.0, 0.6):
             tracks: list[tuple[float, float]] = []

@@ -283,9 +283,7 @@ def test_with_mission_agreement_ends_outlive_a_return_to_the_search() -> None:
     ``"mission"`` they are kept, the next plume's ends agree with them, and the probe
     starts five waypoints sooner. The plume is let go as gas from outside, so this
     recorded situation flies the inflow band in the swinging wind too (as before step 42)."""
-    cfg = QBALL.with_overrides(
-        world={"model": "filament"}, planner={"swing_inflow_edge_m": None}
-    )
+    cfg = QBALL.with_overrides(world={"model": "filament"}, planner={"swing_inflow_edge_m": None})
     scenario = make_scenario(cfg, "random", 6001, "variant", "random")
     runs = {}
     for rule in ("last", "mission"):
@@ -403,9 +401,7 @@ def test_in_a_patchy_plume_a_surge_heads_for_the_running_estimate() -> None:
         ("filament", "exp2", "variant", 7408),
         ("builtin", "exp3", "constant", 7400),
     ):
-        cfg = QBALL.with_overrides(
-            world={"model": model}, planner={"swing_inflow_edge_m": None}
-        )
+        cfg = QBALL.with_overrides(world={"model": model}, planner={"swing_inflow_edge_m": None})
         scenario = make_scenario(cfg, name, seed, wind, None)
         for rad in (0.0, 0.6):
             tracks: list[tuple[float, float]] = []

@@ -54,10 +54,20 @@ def _seeker(**planner: Any) -> Seeker:
     return Seeker(SeekerSettings.from_config(cfg), np.random.default_rng(0))
 
 
-def _feed(seeker: Seeker, t0: float, xs: np.ndarray, y: float, readings: list[float]) -> float:
+def _feed(
+    seeker: Seeker,
+    t0: float,
+    xs: np.ndarray,
+    y: float,
+    readings: list[float],
+    swinging: bool = False,
+) -> float:
+    """Samples at 10 Hz along xs at y, the wind along +x; ``swinging``: from 45 degrees
+    either side of +x in turn (mean +x, steadiness |mean| / mean speed = cos 45 degrees)."""
     t = t0
-    for x, r in zip(xs, readings, strict=True):
-        seeker.add_sample(Sample(t, float(x), y, r, 0.05, 0.0))  # wind along +x
+    for i, (x, r) in enumerate(zip(xs, readings, strict=True)):
+        v = (0.05 if i % 2 == 0 else -0.05) if swinging else 0.0
+        seeker.add_sample(Sample(t, float(x), y, r, 0.05, v))
         t += 0.1
     return t
 
@@ -95,19 +105,6 @@ def test_gas_at_the_upwind_fence_came_from_outside_and_is_not_followed() -> None
     assert seeker.variant.mode == "search"  # type: ignore[attr-defined]
 
 
-def _feed_swinging(
-    seeker: Seeker, t0: float, xs: np.ndarray, y: float, readings: list[float]
-) -> float:
-    """Like :func:`_feed`, the wind from 45 degrees either side of +x in turn: mean +x,
-    steadiness |mean| / mean speed = cos 45 degrees, a swinging wind."""
-    t = t0
-    for i, (x, r) in enumerate(zip(xs, readings, strict=True)):
-        v = 0.05 if i % 2 == 0 else -0.05
-        seeker.add_sample(Sample(t, float(x), y, r, 0.05, v))
-        t += 0.1
-    return t
-
-
 @pytest.mark.parametrize(("swinging", "edge", "mode"), [
     (True, None, "search"),  # unset: inflow_edge_m in any wind
     (True, 0.0, "surge"),  # a swinging wind: gas at the upwind fence is followed
@@ -119,12 +116,11 @@ def test_in_a_swinging_wind_gas_at_the_upwind_fence_is_followed_with_swing_inflo
     """A source 0.15 m from the fence sends its plume to the fence when the wind swings
     (seeker-wild.md, step 42); gas there is then not taken for another source's."""
     seeker = _seeker(swing_inflow_edge_m=edge)
-    feed = _feed_swinging if swinging else _feed
     seeker.next_waypoint(1.0, 1.0)
-    t = feed(seeker, 0.0, np.full(40, 1.0), 1.0, [0.0, 0.01] * 20)
+    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, [0.0, 0.01] * 20, swinging)
     assert (seeker.wind_steadiness <= QBALL.planner.swing_steadiness) == swinging
-    t = feed(seeker, t, np.full(5, 0.06), 1.0, [2.0] * 5)  # at the upwind edge (x = 0.05)
-    feed(seeker, t, np.full(10, 0.06), 1.0, [0.0] * 10)
+    t = _feed(seeker, t, np.full(5, 0.06), 1.0, [2.0] * 5, swinging)  # the upwind edge x = 0.05
+    _feed(seeker, t, np.full(10, 0.06), 1.0, [0.0] * 10, swinging)
     seeker.next_waypoint(0.06, 1.0)
     assert seeker.variant.mode == mode  # type: ignore[attr-defined]
 

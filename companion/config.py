@@ -322,6 +322,11 @@ class PlannerConfig(_Model):
         "count as a crossing once above it (a start in the plume; 0: off)",
     )  # fmt: skip
     surge_m: float = Field(0.4, gt=0.0, description="surge-lmls: surge this far upwind of a hit")
+    end_surge_m: float | None = Field(
+        None, gt=0.0,
+        description="surge-lmls: a surge from within end_agree_m of a plume end found already: "
+        "this long (unset: surge_m)",
+    )  # fmt: skip
     surge_aim_rad: float = Field(
         0.0, ge=0.0, le=math.pi / 2.0,
         description="surge-lmls: patchy plume: surge towards the estimate within this of upwind",

@@ -13,7 +13,9 @@ search   Nothing detected yet. Every plume from a source inside the arena leaves
          readings are judged again against the level for that long once it is known,
          and those above it count as the first crossing (the surge sets off from them).
 surge    After a detection: a leg ``surge_m`` upwind (−ŵ) from the last detection. A
-         surge that met the plume again surges on from its last detection. In a patchy
+         surge that met the plume again surges on from its last detection. From within
+         ``end_agree_m`` of a plume end found already the leg is ``end_surge_m`` long,
+         so that the casts after it sweep that end sooner. In a patchy
          plume, with ``surge_aim_rad``, the leg heads for the running estimate instead
          when that lies within ``surge_aim_rad`` of upwind and beyond ``surge_aim_min_m``.
 cast     A surge without a detection: crosswind legs centred on the last detection,
@@ -241,9 +243,8 @@ class SurgeLmls(ScaleFree):
             u = unit(seeker.upwind())
             if not self._inflow(seeker, origin, u):
                 self.mode, self._surge_from = "surge", origin
-                return self._go(
-                    seeker, p, origin + self._pc.surge_m * self._surge_dir(seeker, origin, u)
-                )
+                length_m = self._surge_length(origin)
+                return self._go(seeker, p, origin + length_m * self._surge_dir(seeker, origin, u))
             # Gas at the fence's upwind edge came in from outside the arena (a source
             # there, not the one sought): ignore it and go on searching.
             return self._search_again(seeker, p)
@@ -286,6 +287,19 @@ class SurgeLmls(ScaleFree):
         w = np.array([r - floor for r, _, _ in hits])
         w = np.maximum(w, 1e-12)
         return np.asarray(w @ xy / w.sum(), dtype=np.float64)
+
+    def _surge_length(self, origin: Vec) -> float:
+        """How far a surge from ``origin`` goes: ``surge_m``, or ``end_surge_m`` when a
+        plume end found already lies within ``end_agree_m`` (seeker-wild.md, step 49).
+        Such a surge checks that end. When it meets nothing, the casts start nearer it:
+        they drift ``cast_drift_m`` downwind per leg from where the surge stopped, so after
+        a 0.4 m surge only the fourth leg crossed the end again. At the source that took
+        15–20 s per end, and a swinging wind asks for three ends."""
+        pc = self._pc
+        if pc.end_surge_m is None:
+            return pc.surge_m
+        near = any(float(np.hypot(*(e - origin))) <= pc.end_agree_m for e in self._ends)
+        return pc.end_surge_m if near else pc.surge_m
 
     def _surge_dir(self, seeker: Seeker, origin: Vec, u: Vec) -> Vec:
         """Where a surge from ``origin`` heads: upwind (``u``), or with ``surge_aim_rad`` in

@@ -95,6 +95,45 @@ def test_a_crossing_of_the_plume_abandons_the_sweep_and_surges_upwind_from_its_c
     assert (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
 
 
+def _cross(seeker: Seeker, t: float, x: float, centre_y: float) -> tuple[float, float]:
+    """A crossing at x, along +y, of a plume centred on centre_y (wind along +x), until
+    the seeker abandons the leg on its far side: (time, y) there."""
+    for y in np.linspace(centre_y - 0.2, centre_y + 0.3, 34):
+        r = 2.0 * math.exp(-(((y - centre_y) / 0.05) ** 2))
+        seeker.add_sample(Sample(t, x, float(y), r, 0.05, 0.0))
+        t += 0.1
+        if seeker.wants_new_waypoint:
+            return t, float(y)
+    raise AssertionError("the crossing did not end the leg")
+
+
+@pytest.mark.parametrize(("end_surge_m", "second_y", "surge_to_x"), [
+    (None, 1.2, 1.1),  # unset: surge_m (0.4 m) from any crossing
+    (0.25, 1.2, 1.25),  # from 0.1 m beside the end at (1.6, 1.2): 0.25 m
+    (0.25, 0.7, 1.1),  # 0.5 m from it: surge_m
+])  # fmt: skip
+def test_a_surge_from_beside_a_plume_end_found_already_is_end_surge_m_long(
+    end_surge_m: float | None, second_y: float, surge_to_x: float
+) -> None:
+    """``end_surge_m`` (seeker-wild.md, step 49): a surge that starts within
+    ``end_agree_m`` of a plume end found already checks that end with a shorter leg, so
+    the casts after it sweep the end sooner."""
+    seeker = _seeker(end_surge_m=end_surge_m)
+    seeker.next_waypoint(1.0, 1.0)
+    rng = np.random.default_rng(5)
+    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, list(np.abs(rng.normal(0, 0.03, 40))))
+    t, y = _cross(seeker, t, 1.6, 1.2)
+    wp = seeker.next_waypoint(1.6, y)
+    assert wp is not None and (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
+    t = _feed(seeker, t, np.linspace(1.6, 1.2, 27), 1.2, [0.0, 0.01] * 13 + [0.0])
+    seeker.next_waypoint(1.2, 1.2)  # the surge met nothing: the plume ends at (1.6, 1.2)
+    assert seeker.variant.mode == "cast"  # type: ignore[attr-defined]
+    t, y = _cross(seeker, t, 1.5, second_y)
+    wp = seeker.next_waypoint(1.6, y)
+    assert seeker.variant.mode == "surge"  # type: ignore[attr-defined]
+    assert wp is not None and (wp.x_m, wp.y_m) == pytest.approx((surge_to_x, second_y), abs=0.02)
+
+
 def test_gas_at_the_upwind_fence_came_from_outside_and_is_not_followed() -> None:
     seeker = _seeker()
     seeker.next_waypoint(1.0, 1.0)
@@ -278,8 +317,11 @@ def test_with_mission_agreement_ends_outlive_a_return_to_the_search() -> None:
     go once (back to the search). With ``"last"`` its ends are forgotten; with
     ``"mission"`` they are kept, the next plume's ends agree with them, and the probe
     starts five waypoints sooner. The plume is let go as gas from outside, so this
-    recorded situation flies the inflow band in the swinging wind too (as before step 42)."""
-    cfg = QBALL.with_overrides(world={"model": "filament"}, planner={"swing_inflow_edge_m": None})
+    recorded situation flies the inflow band in the swinging wind too (as before step 42),
+    and every surge ``surge_m`` long (as before step 49, which changed its course)."""
+    cfg = QBALL.with_overrides(
+        world={"model": "filament"}, planner={"swing_inflow_edge_m": None, "end_surge_m": None}
+    )
     scenario = make_scenario(cfg, "random", 6001, "variant", "random")
     runs = {}
     for rule in ("last", "mission"):
@@ -391,13 +433,17 @@ def test_in_a_patchy_plume_a_surge_heads_for_the_running_estimate() -> None:
     other waypoints and finds the source that straight-upwind surges miss by 0.63 m. In the
     built-in world's smooth plume (exp3, steady wind, seed 7400) surges go straight upwind
     and the mission is the same. The recorded situation flies the inflow band in the
-    swinging wind too (as before step 42, which changed this mission's course)."""
+    swinging wind too (as before step 42, which changed this mission's course) and every
+    surge ``surge_m`` long (as before step 49: with it, straight-upwind surges find this
+    source too, 0.06 m)."""
     flown, found = {}, {}
     for model, name, wind, seed in (
         ("filament", "exp2", "variant", 7408),
         ("builtin", "exp3", "constant", 7400),
     ):
-        cfg = QBALL.with_overrides(world={"model": model}, planner={"swing_inflow_edge_m": None})
+        cfg = QBALL.with_overrides(
+            world={"model": model}, planner={"swing_inflow_edge_m": None, "end_surge_m": None}
+        )
         scenario = make_scenario(cfg, name, seed, wind, None)
         for rad in (0.0, 0.6):
             tracks: list[tuple[float, float]] = []

@@ -72,29 +72,6 @@ def _feed(
     return t
 
 
-def test_a_crossing_of_the_plume_abandons_the_sweep_and_surges_upwind_from_its_centre() -> None:
-    seeker = _seeker()
-    wp = seeker.next_waypoint(1.0, 1.0)
-    assert wp is not None and wp.x_m == pytest.approx(1.95)  # the downwind edge first
-    rng = np.random.default_rng(5)
-    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, list(np.abs(rng.normal(0, 0.03, 40))))
-    assert not seeker.wants_new_waypoint
-    # crossing a plume centred on y = 1.2 while flying along y (readings peak there)
-    ys = np.linspace(1.0, 1.5, 34)
-    readings = [2.0 * math.exp(-(((y - 1.2) / 0.05) ** 2)) for y in ys]
-    for y, r in zip(ys, readings, strict=True):
-        seeker.add_sample(Sample(t, 1.6, float(y), r, 0.05, 0.0))
-        t += 0.1
-        if seeker.wants_new_waypoint:
-            break
-    assert seeker.wants_new_waypoint and y < 1.5  # abandoned on the plume's far side
-    wp = seeker.next_waypoint(1.6, float(y))
-    assert not seeker.wants_new_waypoint
-    assert wp is not None and seeker.variant.mode == "surge"  # type: ignore[attr-defined]
-    # upwind (-x) of the crossing's centre (1.6, 1.2), surge_m = 0.4 m
-    assert (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
-
-
 def _cross(seeker: Seeker, t: float, x: float, centre_y: float) -> tuple[float, float]:
     """A crossing at x, along +y, of a plume centred on centre_y (wind along +x), until
     the seeker abandons the leg on its far side: (time, y) there."""
@@ -105,6 +82,23 @@ def _cross(seeker: Seeker, t: float, x: float, centre_y: float) -> tuple[float, 
         if seeker.wants_new_waypoint:
             return t, float(y)
     raise AssertionError("the crossing did not end the leg")
+
+
+def test_a_crossing_of_the_plume_abandons_the_sweep_and_surges_upwind_from_its_centre() -> None:
+    seeker = _seeker()
+    wp = seeker.next_waypoint(1.0, 1.0)
+    assert wp is not None and wp.x_m == pytest.approx(1.95)  # the downwind edge first
+    rng = np.random.default_rng(5)
+    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, list(np.abs(rng.normal(0, 0.03, 40))))
+    assert not seeker.wants_new_waypoint
+    # crossing a plume centred on y = 1.2 while flying along y (readings peak there)
+    t, y = _cross(seeker, t, 1.6, 1.2)
+    assert seeker.wants_new_waypoint and y < 1.5  # abandoned on the plume's far side
+    wp = seeker.next_waypoint(1.6, y)
+    assert not seeker.wants_new_waypoint
+    assert wp is not None and seeker.variant.mode == "surge"  # type: ignore[attr-defined]
+    # upwind (-x) of the crossing's centre (1.6, 1.2), surge_m = 0.4 m
+    assert (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
 
 
 @pytest.mark.parametrize(("end_surge_m", "second_y", "surge_to_x"), [

@@ -380,6 +380,11 @@ class PlannerConfig(_Model):
     end_agree_m: float = Field(
         0.25, gt=0.0, description="surge-lmls: two plume ends this close: refine there"
     )
+    swing_pair_agree_m: float | None = Field(
+        None, gt=0.0,
+        description="surge-lmls: in a swinging wind two plume ends this close agree too "
+        "(unset: only swing_end_count within end_agree_m)",
+    )  # fmt: skip
     end_agreement: Literal["last", "mission", "unsteady"] = Field(
         "last",
         description="surge-lmls: 'last': the last end_count ends agree (a return to the search"

@@ -26,7 +26,8 @@ reacquire  ``cast_max`` casts without one: the UAV flies back ``reacquire_back_m
          downwind of the last plume end and climbs again; after ``reacquire_max`` such
          losses it takes the plume for a ghost (a passing puff) and searches on.
 probe    ``end_count`` surges in a row that ended within ``end_agree_m`` of each other
-         (``swing_end_count`` in a swinging wind, whose meanders fake plume ends; with
+         (``swing_end_count`` in a swinging wind, whose meanders fake plume ends, or two
+         within ``swing_pair_agree_m``, where the source's own ends lie; with
          ``end_agreement = "mission"``, or ``"unsteady"`` in a swinging wind or a patchy
          plume, the newest end and any earlier ones of the mission, kept through returns
          to the search): the plume ends there. In a patchy plume
@@ -321,10 +322,23 @@ class SurgeLmls(ScaleFree):
         """The plume ends that agree, or none: ``end_count`` of them (``swing_end_count``
         in a swinging wind, steadiness <= ``swing_steadiness``) within ``end_agree_m`` of
         the newest; any of the mission's when :meth:`_keeps_ends`, else the last ones in
-        a row."""
-        count = agreeing_count(seeker, self._pc)
+        a row. In a swinging wind, with ``swing_pair_agree_m``, also two ends that close.
+
+        The source's own ends lie tightly together: the surge that loses the plume at its
+        tip set off from the most upwind detection. Ends lost in a meander or a puff gap
+        scatter. On tuning seeds 8575–8629 (four swinging-wind cells, 558 ends) the 250
+        ends within 0.15 m of the source lay a median 3 cm across the wind from it, the
+        other 308 a median 24 cm (0.52 m from it). Among ends scattered that widely, two
+        within 8 cm of each other are of the same order of rarity as three within 25 cm
+        (about (0.08/0.5)² against (0.25/0.5)⁴), and they come a whole cast cycle sooner
+        (seeker-wild.md, step 51)."""
+        pc = self._pc
+        count = agreeing_count(seeker, pc)
         pool = self._ends if self._keeps_ends(seeker) else self._ends[-count:]
-        return ends_near_newest(pool, count, self._pc.end_agree_m)
+        agreeing = ends_near_newest(pool, count, pc.end_agree_m)
+        if agreeing or pc.swing_pair_agree_m is None or not swinging(seeker, pc):
+            return agreeing
+        return ends_near_newest(pool, 2, pc.swing_pair_agree_m)
 
     def _gamma(self) -> float:
         return self._pc.gamma_m

@@ -72,12 +72,16 @@ def _feed(
     return t
 
 
-def _cross(seeker: Seeker, t: float, x: float, centre_y: float) -> tuple[float, float]:
-    """A crossing at x, along +y, of a plume centred on centre_y (wind along +x), until
-    the seeker abandons the leg on its far side: (time, y) there."""
-    for y in np.linspace(centre_y - 0.2, centre_y + 0.3, 34):
+def _cross(
+    seeker: Seeker, t: float, x: float, centre_y: float, swinging: bool = False
+) -> tuple[float, float]:
+    """A crossing at x, along +y, of a plume centred on centre_y (wind along +x, or
+    swinging as in :func:`_feed`), until the seeker abandons the leg on its far side:
+    (time, y) there."""
+    for i, y in enumerate(np.linspace(centre_y - 0.2, centre_y + 0.3, 34)):
         r = 2.0 * math.exp(-(((y - centre_y) / 0.05) ** 2))
-        seeker.add_sample(Sample(t, x, float(y), r, 0.05, 0.0))
+        v = (0.05 if i % 2 == 0 else -0.05) if swinging else 0.0
+        seeker.add_sample(Sample(t, x, float(y), r, 0.05, v))
         t += 0.1
         if seeker.wants_new_waypoint:
             return t, float(y)
@@ -126,6 +130,36 @@ def test_a_surge_from_beside_a_plume_end_found_already_is_end_surge_m_long(
     wp = seeker.next_waypoint(1.6, y)
     assert seeker.variant.mode == "surge"  # type: ignore[attr-defined]
     assert wp is not None and (wp.x_m, wp.y_m) == pytest.approx((surge_to_x, second_y), abs=0.02)
+
+
+@pytest.mark.parametrize(("pair_m", "second_x", "swinging", "end_count", "mode"), [
+    (None, 1.55, True, 2, "cast"),  # unset: a swinging wind asks for three ends
+    (0.08, 1.55, True, 2, "probe"),  # two ends 5 cm apart agree: the probe (the crossings jump)
+    (0.08, 1.45, True, 2, "cast"),  # 15 cm apart: not
+    (0.08, 1.55, False, 3, "cast"),  # a steady wind keeps end_count (here 3)
+])  # fmt: skip
+def test_in_a_swinging_wind_two_plume_ends_within_swing_pair_agree_m_agree(
+    pair_m: float | None, second_x: float, swinging: bool, end_count: int, mode: str
+) -> None:
+    """``swing_pair_agree_m`` (seeker-wild.md, step 51): the source's own ends lie
+    tightly together, so two of them that close need not wait for a third."""
+    seeker = _seeker(swing_pair_agree_m=pair_m, end_count=end_count)
+    seeker.next_waypoint(1.0, 1.0)
+    rng = np.random.default_rng(5)
+    quiet = list(np.abs(rng.normal(0, 0.03, 40)))
+    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, quiet, swinging)
+    t, y = _cross(seeker, t, 1.6, 1.2, swinging)
+    seeker.next_waypoint(1.6, y)
+    t = _feed(seeker, t, np.linspace(1.6, 1.2, 27), 1.2, [0.0, 0.01] * 13 + [0.0], swinging)
+    seeker.next_waypoint(1.2, 1.2)  # the surge met nothing: the plume ends at (1.6, 1.2)
+    assert seeker.variant.mode == "cast"  # type: ignore[attr-defined]
+    t, y = _cross(seeker, t, second_x, 1.2, swinging)
+    wp = seeker.next_waypoint(second_x, y)
+    assert wp is not None and seeker.variant.mode == "surge"  # type: ignore[attr-defined]
+    _feed(seeker, t, np.linspace(second_x, wp.x_m, 20), 1.2, [0.0, 0.01] * 10, swinging)
+    assert (seeker.wind_steadiness <= QBALL.planner.swing_steadiness) == swinging
+    seeker.next_waypoint(wp.x_m, 1.2)  # this surge met nothing either: a second end
+    assert seeker.variant.mode == mode  # type: ignore[attr-defined]
 
 
 def test_gas_at_the_upwind_fence_came_from_outside_and_is_not_followed() -> None:

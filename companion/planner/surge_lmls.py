@@ -330,8 +330,9 @@ class SurgeLmls(ScaleFree):
         ends within 0.15 m of the source lay a median 3 cm across the wind from it, the
         other 308 a median 24 cm (0.52 m from it). Among ends scattered that widely, two
         within 8 cm of each other are of the same order of rarity as three within 25 cm
-        (about (0.08/0.5)² against (0.25/0.5)⁴), and they come a whole cast cycle sooner
-        (seeker-wild.md, step 51)."""
+        (about (0.08/0.5)² against (0.25/0.5)⁴), and they come a whole cast cycle sooner.
+        config/qball.toml leaves it off: with 0.08 m, 1000 tuning missions in a swinging
+        wind found 5 fewer for 4–5 s (seeker-wild.md, step 51)."""
         pc = self._pc
         count = agreeing_count(seeker, pc)
         pool = self._ends if self._keeps_ends(seeker) else self._ends[-count:]

@@ -256,9 +256,22 @@ def test_guided_takeoff_setpoints_brake_land_and_disarm(
             corners = await c.fly_square(0.3, d, 0.15, 0.05, 20.0)
             await c.offboard.stop()
             braked = sitl.vehicle_state().mode
-            held = await c.position_ned()
+            at_stop = await c.position_ned()
+            # BRAKE stops the vehicle where it is and holds it there. How far it moves
+            # between stop() and the first sample after it depends on how busy the machine
+            # is, so wait until it is at rest (two samples 0.25 s apart within 5 mm), then
+            # ask that the rest lies near the stop and that it holds for 1 s.
+            rest = at_stop
+            async with asyncio.timeout(10.0):
+                while True:
+                    await asyncio.sleep(0.25)
+                    now = await c.position_ned()
+                    if math.dist(rest[:2], now[:2]) < 0.005:
+                        break
+                    rest = now
+            stop_to_rest = math.dist(at_stop[:2], rest[:2])
             await asyncio.sleep(1.0)
-            drift = math.dist(held[:2], (await c.position_ned())[:2])
+            drift = math.dist(rest[:2], (await c.position_ned())[:2])
             await c.action.land()
             t_land = time.monotonic()
             await c.wait_until(t.armed, lambda a: not a, 20.0)
@@ -272,6 +285,7 @@ def test_guided_takeoff_setpoints_brake_land_and_disarm(
                 "mode_after_takeoff": mode_after_takeoff,
                 "corners": corners,
                 "braked": braked,
+                "stop_to_rest": stop_to_rest,
                 "drift": drift,
                 "land_to_disarm_sim_s": land_to_disarm_sim_s,
                 "after": after,
@@ -281,7 +295,8 @@ def test_guided_takeoff_setpoints_brake_land_and_disarm(
 
     r = asyncio.run(main())
     assert r["height"] == pytest.approx(0.6, abs=0.04) and r["mode_after_takeoff"] == "GUIDED"
-    assert len(r["corners"]) == 4 and r["braked"] == "BRAKE" and r["drift"] < 0.03
+    assert len(r["corners"]) == 4 and r["braked"] == "BRAKE"
+    assert r["stop_to_rest"] < 0.1 and r["drift"] < 0.03, (r["stop_to_rest"], r["drift"])
     assert 1.0 < r["land_to_disarm_sim_s"] < 8.0  # real: about 5 s from 1 m
     assert r["after"].mode == "LAND" and r["after"].landed_state == "ON_GROUND"
     assert r["second_arm"] == "FAILED" and "Arm: Mode not armable" in r["texts"]

@@ -105,6 +105,23 @@ def test_a_crossing_of_the_plume_abandons_the_sweep_and_surges_upwind_from_its_c
     assert (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
 
 
+def _plume_end_at_1_6(seeker: Seeker, swinging: bool = False) -> float:
+    """Quiet air, a crossing at x = 1.6 of a plume centred on y = 1.2, and a surge from
+    there to (1.2, 1.2) that meets nothing: a plume end at (1.6, 1.2), the casts next.
+    The time after it."""
+    seeker.next_waypoint(1.0, 1.0)
+    rng = np.random.default_rng(5)
+    quiet = list(np.abs(rng.normal(0, 0.03, 40)))
+    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, quiet, swinging)
+    t, y = _cross(seeker, t, 1.6, 1.2, swinging)
+    wp = seeker.next_waypoint(1.6, y)
+    assert wp is not None and (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
+    t = _feed(seeker, t, np.linspace(1.6, 1.2, 27), 1.2, [0.0, 0.01] * 13 + [0.0], swinging)
+    seeker.next_waypoint(1.2, 1.2)  # the surge met nothing: the plume ends at (1.6, 1.2)
+    assert seeker.variant.mode == "cast"  # type: ignore[attr-defined]
+    return t
+
+
 @pytest.mark.parametrize(("end_surge_m", "second_y", "surge_to_x"), [
     (None, 1.2, 1.1),  # unset: surge_m (0.4 m) from any crossing
     (0.25, 1.2, 1.25),  # from 0.1 m beside the end at (1.6, 1.2): 0.25 m
@@ -117,15 +134,7 @@ def test_a_surge_from_beside_a_plume_end_found_already_is_end_surge_m_long(
     ``end_agree_m`` of a plume end found already checks that end with a shorter leg, so
     the casts after it sweep the end sooner."""
     seeker = _seeker(end_surge_m=end_surge_m)
-    seeker.next_waypoint(1.0, 1.0)
-    rng = np.random.default_rng(5)
-    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, list(np.abs(rng.normal(0, 0.03, 40))))
-    t, y = _cross(seeker, t, 1.6, 1.2)
-    wp = seeker.next_waypoint(1.6, y)
-    assert wp is not None and (wp.x_m, wp.y_m) == pytest.approx((1.2, 1.2), abs=0.02)
-    t = _feed(seeker, t, np.linspace(1.6, 1.2, 27), 1.2, [0.0, 0.01] * 13 + [0.0])
-    seeker.next_waypoint(1.2, 1.2)  # the surge met nothing: the plume ends at (1.6, 1.2)
-    assert seeker.variant.mode == "cast"  # type: ignore[attr-defined]
+    t = _plume_end_at_1_6(seeker)
     t, y = _cross(seeker, t, 1.5, second_y)
     wp = seeker.next_waypoint(1.6, y)
     assert seeker.variant.mode == "surge"  # type: ignore[attr-defined]
@@ -144,15 +153,7 @@ def test_in_a_swinging_wind_two_plume_ends_within_swing_pair_agree_m_agree(
     """``swing_pair_agree_m`` (seeker-wild.md, step 51): the source's own ends lie
     tightly together, so two of them that close need not wait for a third."""
     seeker = _seeker(swing_pair_agree_m=pair_m, end_count=end_count)
-    seeker.next_waypoint(1.0, 1.0)
-    rng = np.random.default_rng(5)
-    quiet = list(np.abs(rng.normal(0, 0.03, 40)))
-    t = _feed(seeker, 0.0, np.full(40, 1.0), 1.0, quiet, swinging)
-    t, y = _cross(seeker, t, 1.6, 1.2, swinging)
-    seeker.next_waypoint(1.6, y)
-    t = _feed(seeker, t, np.linspace(1.6, 1.2, 27), 1.2, [0.0, 0.01] * 13 + [0.0], swinging)
-    seeker.next_waypoint(1.2, 1.2)  # the surge met nothing: the plume ends at (1.6, 1.2)
-    assert seeker.variant.mode == "cast"  # type: ignore[attr-defined]
+    t = _plume_end_at_1_6(seeker, swinging)
     t, y = _cross(seeker, t, second_x, 1.2, swinging)
     wp = seeker.next_waypoint(second_x, y)
     assert wp is not None and seeker.variant.mode == "surge"  # type: ignore[attr-defined]
